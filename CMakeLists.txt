@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.25)
+project(facemorph VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(FM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FM_BUILD_TESTS "Build the test suites" ON)
+option(FM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(FM_BUILD_TOOLS "Build the facemorph CLI" ON)
+
+# Strict warnings on our own targets only (vendor headers come in as SYSTEM).
+add_library(fm_warnings INTERFACE)
+target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)
+
+if(FM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(toolchain/deps.cmake)
+
+add_subdirectory(algo)
+add_subdirectory(storage)
+add_subdirectory(sim)
+if(FM_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(FM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,4 @@
+# algo/ is pure computation: it links Eigen and nothing else (STYLE G1, G4).
+add_subdirectory(core)
+add_subdirectory(mesh)
+add_subdirectory(features)

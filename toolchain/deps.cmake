@@ -1,0 +1,12 @@
+# Every third-party dependency is found here, once (STYLE G21). Debian 12 packages only.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+if(FM_BUILD_TOOLS)
+  find_package(CLI11 2.1 REQUIRED)
+endif()
+if(FM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(FM_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
