@@ -16,7 +16,10 @@ option(FM_BUILD_TOOLS "Build the facemorph CLI" ON)
 
 # Strict warnings on our own targets only (vendor headers come in as SYSTEM).
 add_library(fm_warnings INTERFACE)
-target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)
+# -Wno-maybe-uninitialized: g++ 12 reports false positives inside Eigen's inlined SSE/NEON
+# packet code (the reported objects are fully assigned Vector3d temporaries).
+target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror
+                                             -Wno-maybe-uninitialized)
 
 if(FM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -18,7 +18,7 @@ fm_add_test(fm_test_mesh
           algo/mesh/closest_point_test.cpp algo/mesh/geodesic_distance_test.cpp
   LIBS fm_algo_mesh LABELS algo)
 fm_add_test(fm_test_features
-  SOURCES algo/features/sphere_section_test.cpp algo/features/annulus_area_test.cpp
+  SOURCES algo/features/sphere_section_test.cpp
           algo/features/geodesic_isoline_test.cpp algo/features/face_measurements_test.cpp
   LIBS fm_algo_features fm_sim LABELS algo)
 fm_add_test(fm_test_storage_files

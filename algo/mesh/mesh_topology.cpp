@@ -1,0 +1,164 @@
+#include "algo/mesh/mesh_topology.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "algo/core/assert.h"
+
+namespace fm {
+namespace {
+
+struct HalfEdge {
+  VertexId lo, hi;
+  FaceId face;
+  std::int32_t corner;
+};
+
+bool is_degenerate(const Face& f) { return f[0] == f[1] || f[1] == f[2] || f[0] == f[2]; }
+
+// Compressed adjacency from (key, value) pairs: offsets[k]..offsets[k+1] holds key k's values.
+void build_csr(std::size_t num_keys, std::vector<std::pair<std::int32_t, std::int32_t>>& pairs,
+               std::vector<std::int32_t>& offsets, std::vector<std::int32_t>& values) {
+  std::sort(pairs.begin(), pairs.end());
+  offsets.assign(num_keys + 1, 0);
+  for (const auto& [k, v] : pairs) ++offsets[ix(k) + 1];
+  for (std::size_t k = 0; k < num_keys; ++k) offsets[k + 1] += offsets[k];
+  values.resize(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) values[i] = pairs[i].second;
+}
+
+std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t x) {
+  while (parent[ix(x)] != x) {
+    parent[ix(x)] = parent[ix(parent[ix(x)])];
+    x = parent[ix(x)];
+  }
+  return x;
+}
+
+}  // namespace
+
+MeshTopology::MeshTopology(const TriMesh& mesh) {
+  const std::size_t nv = mesh.num_vertices();
+  const std::size_t nf = mesh.num_faces();
+  std::vector<HalfEdge> half;
+  half.reserve(3 * nf);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const Face& face = mesh.faces[f];
+    if (is_degenerate(face)) continue;
+    for (std::int32_t k = 0; k < 3; ++k) {
+      const VertexId a = face[static_cast<std::size_t>(k)];
+      const VertexId b = face[static_cast<std::size_t>((k + 1) % 3)];
+      FM_ASSERT(a >= 0 && ix(a) < nv && b >= 0 && ix(b) < nv, "face index out of range");
+      half.push_back({std::min(a, b), std::max(a, b), static_cast<FaceId>(f), k});
+    }
+  }
+  std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) {
+    if (x.lo != y.lo) return x.lo < y.lo;
+    if (x.hi != y.hi) return x.hi < y.hi;
+    return x.face < y.face;
+  });
+
+  face_edges_.assign(nf, {-1, -1, -1});
+  for (const HalfEdge& h : half) {
+    if (edges_.empty() || edges_.back().v0 != h.lo || edges_.back().v1 != h.hi) {
+      edges_.push_back(Edge{h.lo, h.hi, h.face, -1, 0});
+    } else if (edges_.back().face_count == 1) {
+      edges_.back().f1 = h.face;
+    }
+    ++edges_.back().face_count;
+    face_edges_[ix(h.face)][static_cast<std::size_t>(h.corner)] = static_cast<EdgeId>(edges_.size() - 1);
+  }
+
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  pairs.reserve(2 * edges_.size());
+  for (const Edge& e : edges_) {
+    pairs.emplace_back(e.v0, e.v1);
+    pairs.emplace_back(e.v1, e.v0);
+  }
+  build_csr(nv, pairs, vv_offsets_, vv_);
+  pairs.clear();
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (is_degenerate(mesh.faces[f])) continue;
+    for (VertexId v : mesh.faces[f]) pairs.emplace_back(v, static_cast<FaceId>(f));
+  }
+  build_csr(nv, pairs, vf_offsets_, vf_);
+
+  // Boundary loops: each boundary edge is walked in the direction its one face traverses it,
+  // so the face lies on the left and the loop is oriented consistently with the surface.
+  boundary_vertex_.assign(nv, 0);
+  std::vector<std::pair<std::int32_t, std::int32_t>> next_pairs;
+  for (const Edge& e : edges_) {
+    if (e.face_count != 1) continue;
+    const Face& face = mesh.faces[ix(e.f0)];
+    VertexId from = e.v0, to = e.v1;
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (face[k] == e.v1 && face[(k + 1) % 3] == e.v0) std::swap(from, to);
+    }
+    next_pairs.emplace_back(from, to);
+    boundary_vertex_[ix(e.v0)] = 1;
+    boundary_vertex_[ix(e.v1)] = 1;
+  }
+  std::vector<std::int32_t> next_offsets, next_values;
+  build_csr(nv, next_pairs, next_offsets, next_values);
+  std::vector<std::uint8_t> used(next_values.size(), 0);
+  auto take_next = [&](VertexId v) -> VertexId {
+    for (std::int32_t i = next_offsets[ix(v)]; i < next_offsets[ix(v) + 1]; ++i) {
+      if (!used[ix(i)]) {
+        used[ix(i)] = 1;
+        return next_values[ix(i)];
+      }
+    }
+    return -1;
+  };
+  for (std::size_t v = 0; v < nv; ++v) {
+    for (;;) {
+      const auto start = static_cast<VertexId>(v);
+      VertexId cur = take_next(start);
+      if (cur < 0) break;
+      std::vector<VertexId> loop{start};
+      while (cur != start && cur >= 0) {
+        loop.push_back(cur);
+        cur = take_next(cur);
+      }
+      loops_.push_back(std::move(loop));
+    }
+  }
+
+  std::vector<std::int32_t> parent(nf);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (const Edge& e : edges_) {
+    if (e.f1 < 0) continue;
+    const std::int32_t a = find_root(parent, e.f0), b = find_root(parent, e.f1);
+    if (a != b) parent[ix(std::max(a, b))] = std::min(a, b);
+  }
+  face_component_.assign(nf, -1);
+  std::vector<std::int32_t> root_label(nf, -1);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (is_degenerate(mesh.faces[f])) continue;
+    const std::int32_t r = find_root(parent, static_cast<std::int32_t>(f));
+    if (root_label[ix(r)] < 0) root_label[ix(r)] = num_components_++;
+    face_component_[f] = root_label[ix(r)];
+  }
+}
+
+std::span<const VertexId> MeshTopology::vertex_neighbors(VertexId v) const {
+  const auto b = ix(vv_offsets_[ix(v)]), e = ix(vv_offsets_[ix(v) + 1]);
+  return {vv_.data() + b, e - b};
+}
+
+std::span<const FaceId> MeshTopology::vertex_faces(VertexId v) const {
+  const auto b = ix(vf_offsets_[ix(v)]), e = ix(vf_offsets_[ix(v) + 1]);
+  return {vf_.data() + b, e - b};
+}
+
+EdgeId MeshTopology::find_edge(VertexId a, VertexId b) const {
+  const VertexId lo = std::min(a, b), hi = std::max(a, b);
+  const auto first = edges_.begin();
+  const auto it = std::lower_bound(first, edges_.end(), std::pair{lo, hi}, [](const Edge& e, const auto& key) {
+    return e.v0 != key.first ? e.v0 < key.first : e.v1 < key.second;
+  });
+  if (it == edges_.end() || it->v0 != lo || it->v1 != hi) return -1;
+  return static_cast<EdgeId>(it - first);
+}
+
+}  // namespace fm

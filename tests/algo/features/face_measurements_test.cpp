@@ -1,0 +1,225 @@
+#include "algo/features/face_measurements.h"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "sim/simple_head.h"
+#include "tests/support/shapes.h"
+
+namespace fm {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Landmarks placed on a sphere of radius R centred at the origin, "face" towards +z.
+FaceLandmarks sphere_landmarks(double R) {
+  FaceLandmarks lm;
+  lm.left_eye = R * Vec3(0.3, 0.35, 1).normalized();
+  lm.right_eye = R * Vec3(-0.3, 0.35, 1).normalized();
+  lm.nose_tip = Vec3(0, 0, R);
+  lm.chin = R * Vec3(0, -0.6, 1).normalized();
+  return lm;
+}
+
+// The two points on the sphere |P| = R at distance r1 from N and r2 from C (both on it).
+double analytic_ab(double R, const Vec3& N, const Vec3& C, double r1, double r2) {
+  // P.N = R^2 - r1^2/2 and P.C = R^2 - r2^2/2 fix P's part in span(N, C); |P| = R the rest.
+  Eigen::Matrix2d G;
+  G << N.dot(N), N.dot(C), C.dot(N), C.dot(C);
+  const Eigen::Vector2d ab = G.solve(Eigen::Vector2d(R * R - r1 * r1 / 2, R * R - r2 * r2 / 2));
+  const Vec3 in_plane = ab[0] * N + ab[1] * C;
+  const double off = std::sqrt(R * R - in_plane.squaredNorm());
+  const Vec3 P1 = in_plane + off * N.cross(C).normalized();
+  const Vec3 P2 = in_plane - off * N.cross(C).normalized();
+  return R * std::acos(P1.dot(P2) / (R * R));
+}
+
+struct SphereCase {
+  double R = 0.1;
+  TriMesh mesh;
+  FaceLandmarks lm;
+};
+
+const SphereCase& sphere_case() {
+  static const SphereCase c = [] {
+    SphereCase s;
+    s.mesh = test::make_sphere_with_edge(s.R, 0.001);
+    s.lm = sphere_landmarks(s.R);
+    return s;
+  }();
+  return c;
+}
+
+TEST(FaceMeasurements, SphereMatchesAnalyticValues) {
+  const SphereCase& s = sphere_case();
+  FaceMeasurer measurer(s.mesh);
+  MeasurementParams p;
+  auto r = measurer.measure(s.lm, p);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const FaceMeasurements& m = *r;
+  const double R = s.R, D = m.d_eye_m;
+  EXPECT_LT(m.landmarks.snap_distance_m[0], 1e-5);  // landmarks are on the sphere, so on the mesh
+  EXPECT_NEAR(D, (s.lm.left_eye - s.lm.right_eye).norm(), 1e-5);
+  // Morpho_E: sections 2 pi r sqrt(1 - r^2/4R^2) grow up to r = sqrt(2) R > R_E: max at R_E.
+  const double re = 1.5 * D;
+  const double morpho_e = 2 * kPi * re * std::sqrt(1 - re * re / (4 * R * R));
+  EXPECT_NEAR(m.morpho_e_m, morpho_e, 1e-3 * morpho_e);
+  EXPECT_EQ(m.morpho_e_curve_m.size(), 20u);
+  // Morpho_G: geodesic circles 2 pi R sin(rho/R) grow up to rho = pi R / 2 > R_G: max at R_G.
+  const double rg = 1.65 * D;
+  const double morpho_g = 2 * kPi * R * std::sin(rg / R);
+  EXPECT_NEAR(m.morpho_g_m, morpho_g, 0.005 * morpho_g);
+  // Annuli: by Archimedes the area within distance r of a point of the sphere is pi r^2.
+  const double annuli = kPi * (std::pow(1.55 * D, 2) - std::pow(1.4 * D, 2));
+  EXPECT_NEAR(m.annuli_m2, annuli, 2e-3 * annuli);
+  // AB: great-circle arc between the two points where the spheres meet.
+  const double ab = analytic_ab(R, m.landmarks.on_surface.nose_tip, m.landmarks.on_surface.chin, 1.6 * D, 1.6 * D);
+  EXPECT_NEAR(m.ab.length_m, ab, 0.005 * ab);
+  EXPECT_GT(m.ab.points[0].x(), 0.0);  // the subject's left is +x
+  EXPECT_LT(m.ab.points[1].x(), 0.0);
+  std::printf("sphere R=100 mm: morpho_e %+.3f%% morpho_g %+.3f%% annuli %+.3f%% ab %+.3f%%\n",
+              100 * (m.morpho_e_m / morpho_e - 1), 100 * (m.morpho_g_m / morpho_g - 1),
+              100 * (m.annuli_m2 / annuli - 1), 100 * (m.ab.length_m / ab - 1));
+}
+
+TEST(FaceMeasurements, DijkstraOverestimatesGeodesicMeasures) {
+  const SphereCase& s = sphere_case();
+  FaceMeasurer measurer(s.mesh);
+  MeasurementParams p;
+  auto exact = measurer.measure(s.lm, p);
+  p.geodesic = GeodesicMethod::kDijkstra;
+  auto dijkstra = measurer.measure(s.lm, p);
+  ASSERT_TRUE(exact.ok() && dijkstra.ok());
+  std::printf("dijkstra vs exact on the sphere: morpho_g %+.2f%%, ab %+.2f%%\n",
+              100 * (dijkstra->morpho_g_m / exact->morpho_g_m - 1), 100 * (dijkstra->ab.length_m / exact->ab.length_m - 1));
+  EXPECT_GT(dijkstra->ab.length_m, exact->ab.length_m);
+  EXPECT_LT(dijkstra->morpho_g_m, exact->morpho_g_m);  // longer distances: a smaller disk at R_G
+  EXPECT_EQ(dijkstra->morpho_e_m, exact->morpho_e_m);    // Euclidean measures do not change
+}
+
+TEST(FaceMeasurements, ConvergesAsTheMeshIsRefined) {
+  const double R = 0.1;
+  const FaceLandmarks lm = sphere_landmarks(R);
+  double previous = 1.0;
+  for (const double h : {0.004, 0.002, 0.001}) {
+    const TriMesh mesh = test::make_sphere_with_edge(R, h);
+    FaceMeasurer measurer(mesh);
+    MeasurementParams p;
+    p.max_snap_m = 0.01;
+    auto r = measurer.measure(lm, p);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    const double D = r->d_eye_m;
+    const double truth = 2 * kPi * R * std::sin(1.65 * D / R);
+    const double err = std::abs(r->morpho_g_m / truth - 1);
+    std::printf("edge %.0f mm: morpho_g relative error %.4f%%\n", h * 1e3, 100 * err);
+    EXPECT_LT(err, previous);
+    previous = err;
+  }
+}
+
+struct Motion {
+  Eigen::Matrix3d R;
+  Vec3 t;
+};
+
+Motion random_motion(unsigned seed, double scale) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Eigen::Quaterniond q = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+  return {scale * q.toRotationMatrix(), Vec3(u(rng), u(rng), u(rng))};
+}
+
+FaceLandmarks moved(const FaceLandmarks& lm, const Motion& m) {
+  return {m.R * lm.left_eye + m.t, m.R * lm.right_eye + m.t, m.R * lm.nose_tip + m.t, m.R * lm.chin + m.t};
+}
+
+TEST(FaceMeasurements, InvariantUnderRigidMotionAndScaling) {
+  const sim::SimpleHead head = sim::make_simple_head();
+  MeasurementParams p;
+  FaceMeasurer base_measurer(head.mesh);
+  auto base = base_measurer.measure(head.landmarks, p);
+  ASSERT_TRUE(base.ok()) << base.error().message;
+  const unsigned seed = 20261213u;
+  for (const double scale : {1.0, 1.37}) {
+    const Motion motion = random_motion(seed, scale);
+    TriMesh mesh = head.mesh;
+    transform_mesh(mesh, motion.R, motion.t);
+    FaceMeasurer measurer(mesh);
+    auto r = measurer.measure(moved(head.landmarks, motion), p);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    SCOPED_TRACE("seed " + std::to_string(seed) + " scale " + std::to_string(scale));
+    EXPECT_NEAR(r->morpho_e(), base->morpho_e(), 1e-9 * base->morpho_e());
+    EXPECT_NEAR(r->morpho_g(), base->morpho_g(), 1e-9 * base->morpho_g());
+    EXPECT_NEAR(r->annuli(), base->annuli(), 1e-9 * base->annuli());
+    EXPECT_NEAR(r->ab_normalised(), base->ab_normalised(), 1e-9 * base->ab_normalised());
+    if (scale == 1.0) EXPECT_NEAR(r->morpho_e_m, base->morpho_e_m, 1e-9 * base->morpho_e_m);
+  }
+}
+
+TEST(FaceMeasurements, SimpleHeadAbPathRunsUnderTheChin) {
+  const sim::SimpleHead head = sim::make_simple_head();
+  FaceMeasurer measurer(head.mesh);
+  MeasurementParams p;
+  p.lambda_nose = 1.7;  // the paper's Figure 6 caption: AB_{1.7,1.4}
+  p.lambda_chin = 1.4;
+  auto r = measurer.measure(head.landmarks, p);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  std::printf("simple head: D_eye %.1f mm, morpho_e %.1f mm, morpho_g %.1f mm, annuli %.0f mm2, ab %.1f mm, "
+              "ab path lowest %.1f mm below the chin\n",
+              r->d_eye_m * 1e3, r->morpho_e_m * 1e3, r->morpho_g_m * 1e3, r->annuli_m2 * 1e6, r->ab.length_m * 1e3,
+              r->ab.path_lowest_below_chin_m * 1e3);
+  EXPECT_GT(r->ab.path_lowest_below_chin_m, 0.0);
+}
+
+TEST(FaceMeasurements, RefusesWhenTheSphereReachesTheBoundary) {
+  const double R = 0.1;
+  const TriMesh cap = test::make_sphere_cap(R, 0.8, 0.002);  // boundary 0.8 rad = 78 mm from the pole
+  FaceMeasurer measurer(cap);
+  auto r = measurer.measure(sphere_landmarks(R), MeasurementParams{});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kBoundaryTooClose);
+  EXPECT_NE(r.error().message.find("morpho_e"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("falls short by"), std::string::npos) << r.error().message;
+  // A single measurement with a smaller reach still works on the same mesh.
+  auto snapped = snap_landmarks(cap, sphere_landmarks(R), 0.005);
+  ASSERT_TRUE(snapped.ok());
+  MeasurementParams small;
+  small.k_g = 0.5;
+  std::vector<double> curve;
+  EXPECT_TRUE(measurer.morpho_g(*snapped, small, curve).ok());
+  small.k_g = 1.65;
+  auto g = measurer.morpho_g(*snapped, small, curve);
+  ASSERT_FALSE(g.ok());
+  EXPECT_NE(g.error().message.find("morpho_g"), std::string::npos);
+}
+
+TEST(FaceMeasurements, LandmarksOffTheSurface) {
+  const SphereCase& s = sphere_case();
+  FaceLandmarks lm = s.lm;
+  lm.chin *= 1.02;  // 2 mm outside: snapped and reported
+  auto ok = snap_landmarks(s.mesh, lm, 0.005);
+  ASSERT_TRUE(ok.ok());
+  EXPECT_NEAR(ok->snap_distance_m[3], 0.002, 1e-4);
+  lm.nose_tip *= 0.9;  // 10 mm inside the head: refused
+  auto bad = snap_landmarks(s.mesh, lm, 0.005);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("nose_tip"), std::string::npos);
+}
+
+TEST(FaceMeasurements, AbWithoutCandidatesIsAClearError) {
+  const SphereCase& s = sphere_case();
+  FaceMeasurer measurer(s.mesh);
+  MeasurementParams p;
+  p.lambda_chin = 0.2;  // the chin sphere is far too small to meet the nose sphere
+  auto r = measurer.measure(s.lm, p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kNotFound);
+  EXPECT_NE(r.error().message.find("ab:"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fm

@@ -1,0 +1,2 @@
+add_executable(fm_bench_features bench_features.cpp)
+target_link_libraries(fm_bench_features PRIVATE fm_algo_features fm_sim benchmark::benchmark fm_warnings)

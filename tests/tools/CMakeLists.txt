@@ -1,0 +1,6 @@
+# The CLI end to end: real files, real exit codes. Runs the binary through the cross emulator
+# when there is one (qemu-user cannot exec a foreign binary from inside another one).
+find_program(BASH bash REQUIRED)
+add_test(NAME cli.features COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_features_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.features PROPERTIES LABELS tools)

@@ -1,0 +1,21 @@
+// The facemorph CLI commands. Each registers its subcommand on the CLI11 app; when the user
+// picks it, parsing stores its runner in `chosen`, which main() then calls for the exit status.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace fm::tools {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;      // a bug or an unexpected failure
+inline constexpr int kExitBadInput = 2;      // unreadable or invalid input, bad arguments
+inline constexpr int kExitNotMeasurable = 3; // valid input, but a measurement cannot be taken
+
+using Runner = std::function<int()>;
+
+void add_features_command(CLI::App& app, Runner& chosen);
+void add_demo_command(CLI::App& app, Runner& chosen);
+
+}  // namespace fm::tools
