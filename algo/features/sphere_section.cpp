@@ -112,7 +112,11 @@ double triangle_sphere_arc_length(const Vec3& a, const Vec3& b, const Vec3& c, c
     }
   }
   if (n == 0) return inside_triangle(s.p, Vec2(s.rho, 0.0)) ? kTwoPi * s.rho : 0.0;
-  std::sort(angles.begin(), angles.begin() + static_cast<std::ptrdiff_t>(n));
+  // At most six crossings: insertion sort (std::sort on a partial std::array trips g++ 12's
+  // -Warray-bounds).
+  for (std::size_t i = 1; i < n; ++i) {
+    for (std::size_t j = i; j > 0 && angles[j] < angles[j - 1]; --j) std::swap(angles[j], angles[j - 1]);
+  }
   double length = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double a0 = angles[i];

@@ -5,6 +5,7 @@
 #include <numbers>
 #include <random>
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "sim/simple_head.h"
@@ -30,7 +31,7 @@ double analytic_ab(double R, const Vec3& N, const Vec3& C, double r1, double r2)
   // P.N = R^2 - r1^2/2 and P.C = R^2 - r2^2/2 fix P's part in span(N, C); |P| = R the rest.
   Eigen::Matrix2d G;
   G << N.dot(N), N.dot(C), C.dot(N), C.dot(C);
-  const Eigen::Vector2d ab = G.solve(Eigen::Vector2d(R * R - r1 * r1 / 2, R * R - r2 * r2 / 2));
+  const Eigen::Vector2d ab = G.lu().solve(Eigen::Vector2d(R * R - r1 * r1 / 2, R * R - r2 * r2 / 2));
   const Vec3 in_plane = ab[0] * N + ab[1] * C;
   const double off = std::sqrt(R * R - in_plane.squaredNorm());
   const Vec3 P1 = in_plane + off * N.cross(C).normalized();
@@ -156,7 +157,9 @@ TEST(FaceMeasurements, InvariantUnderRigidMotionAndScaling) {
     EXPECT_NEAR(r->morpho_g(), base->morpho_g(), 1e-9 * base->morpho_g());
     EXPECT_NEAR(r->annuli(), base->annuli(), 1e-9 * base->annuli());
     EXPECT_NEAR(r->ab_normalised(), base->ab_normalised(), 1e-9 * base->ab_normalised());
-    if (scale == 1.0) EXPECT_NEAR(r->morpho_e_m, base->morpho_e_m, 1e-9 * base->morpho_e_m);
+    if (scale == 1.0) {
+      EXPECT_NEAR(r->morpho_e_m, base->morpho_e_m, 1e-9 * base->morpho_e_m);
+    }
   }
 }
 
