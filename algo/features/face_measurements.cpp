@@ -85,28 +85,6 @@ int two_sphere_points(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& c
   return n_out;
 }
 
-// Walks down the distance field from `start` (greedy steepest vertex descent) to the source
-// face and returns the lowest height (along `up`, relative to `origin`) met on the way. The walk
-// follows edges, so it stays within about one edge length of the geodesic.
-double lowest_on_descent(const TriMesh& mesh, const MeshTopology& topo, const std::vector<double>& field,
-                         const SurfacePoint& start, const Vec3& origin, const Vec3& up) {
-  const Face& f0 = mesh.faces[ix(start.face)];
-  VertexId v = f0[0];
-  for (VertexId w : f0) {
-    if (field[ix(w)] < field[ix(v)]) v = w;
-  }
-  double lowest = (surface_position(mesh, start) - origin).dot(up);
-  for (;;) {
-    lowest = std::min(lowest, (mesh.vertices[ix(v)] - origin).dot(up));
-    VertexId next = v;
-    for (VertexId w : topo.vertex_neighbors(v)) {
-      if (field[ix(w)] < field[ix(next)]) next = w;
-    }
-    if (next == v) return lowest;
-    v = next;
-  }
-}
-
 }  // namespace
 
 Result<SnappedLandmarks> snap_landmarks(const TriMesh& mesh, const FaceLandmarks& lm, double max_snap_m) {
@@ -216,12 +194,14 @@ Result<AbResult> FaceMeasurer::ab(const SnappedLandmarks& lm, const MeasurementP
     }
   }
   AbResult out;
-  out.length_m = geodesics_.distance_between(best[0], best[1], p.geodesic, field_);
+  out.length_m = geodesics_.distance_between(best[0], best[1], p.geodesic, field_, field_b_, path_);
   if (!std::isfinite(out.length_m)) {
     return make_error(ErrorCode::kNotFound, "ab: no path on the surface joins the two points");
   }
   out.points = {surface_position(mesh_, best[0]), surface_position(mesh_, best[1])};
-  out.path_lowest_below_chin_m = -lowest_on_descent(mesh_, topo_, field_, best[1], L.chin, frame.up);
+  double lowest = std::min(best_height[0], best_height[1]);
+  for (VertexId v : path_) lowest = std::min(lowest, (mesh_.vertices[ix(v)] - L.chin).dot(frame.up));
+  out.path_lowest_below_chin_m = -lowest;
   return out;
 }
 

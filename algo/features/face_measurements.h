@@ -38,7 +38,9 @@ struct SnappedLandmarks {
 struct AbResult {
   double length_m = 0.0;
   std::array<Vec3, 2> points{};          // [0] subject's left side, [1] right side
-  double path_lowest_below_chin_m = 0.0; // > 0: the path passes below the chin (through the neck)
+  // > 0: the path passes below the chin (through the neck). From an edge path that follows the
+  // geodesic within about one edge length.
+  double path_lowest_below_chin_m = 0.0;
 };
 
 struct FaceMeasurements {
@@ -82,7 +84,8 @@ class FaceMeasurer {
   const TriMesh& mesh_;
   MeshTopology topo_;
   GeodesicSolver geodesics_;
-  std::vector<double> field_;
+  std::vector<double> field_, field_b_;  // geodesic fields, reused between calls
+  std::vector<VertexId> path_;
   std::vector<double> radii_;
 };
 

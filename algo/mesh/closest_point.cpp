@@ -1,5 +1,6 @@
 #include "algo/mesh/closest_point.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -57,9 +58,15 @@ ClosestPoint closest_point_on_mesh(const TriMesh& mesh, const Vec3& p) {
   double best_d2 = std::numeric_limits<double>::infinity();
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
     const Face& face = mesh.faces[f];
+    const Vec3& a = mesh.vertices[ix(face[0])];
+    const Vec3& b = mesh.vertices[ix(face[1])];
+    const Vec3& c = mesh.vertices[ix(face[2])];
+    // Cheap reject: the triangle's bounding box is already farther than the best so far.
+    const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    const Vec3 out = (lo - p).cwiseMax(p - hi).cwiseMax(0.0);
+    if (out.squaredNorm() >= best_d2) continue;
     Vec3 bary;
-    const Vec3 q = closest_point_on_triangle(p, mesh.vertices[ix(face[0])], mesh.vertices[ix(face[1])],
-                                             mesh.vertices[ix(face[2])], &bary);
+    const Vec3 q = closest_point_on_triangle(p, a, b, c, &bary);
     const double d2 = (q - p).squaredNorm();
     if (d2 < best_d2) {
       best_d2 = d2;

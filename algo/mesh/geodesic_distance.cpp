@@ -34,34 +34,56 @@ double unfolded_point_source_distance(const Vec3& x1, const Vec3& x2, const Vec3
 
 GeodesicSolver::GeodesicSolver(const TriMesh& mesh, const MeshTopology& topo) : mesh_(mesh), topo_(topo) {}
 
-void GeodesicSolver::offer(VertexId v, double d, std::vector<double>& dist) {
+void GeodesicSolver::offer(Front& front, VertexId v, double d) {
   // A settled vertex is re-opened when a clearly shorter path reaches it later: across an
   // obtuse triangle the straight line from the source comes through a corner that is farther
   // than the vertex itself, so it is settled before that line is known (label correcting).
+  std::vector<double>& dist = *front.dist;
   const double current = dist[ix(v)];
   if (!(d < current)) return;
-  if (settled_[ix(v)]) {
+  if (front.settled[ix(v)]) {
     if (!(d < current - kReopenTolerance * current)) return;
-    settled_[ix(v)] = 0;
+    front.settled[ix(v)] = 0;
   }
   dist[ix(v)] = d;
-  heap_.push_back({d, v});
-  std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
+  front.heap.push_back({d, v});
+  std::push_heap(front.heap.begin(), front.heap.end(), std::greater<>{});
 }
 
-void GeodesicSolver::seed(const SurfacePoint& source, std::vector<double>& dist) {
+void GeodesicSolver::seed(const SurfacePoint& source, Front& front) {
   FM_ASSERT(source.face >= 0 && ix(source.face) < mesh_.num_faces(), "geodesic source face out of range");
   const std::size_t nv = mesh_.num_vertices();
-  dist.assign(nv, kInfinity);
-  settled_.assign(nv, 0);
-  heap_.clear();
+  front.dist->assign(nv, kInfinity);
+  front.settled.assign(nv, 0);
+  front.heap.clear();
   const Vec3 p = surface_position(mesh_, source);
-  for (VertexId v : mesh_.faces[ix(source.face)]) offer(v, (mesh_.vertices[ix(v)] - p).norm(), dist);
+  for (VertexId v : mesh_.faces[ix(source.face)]) offer(front, v, (mesh_.vertices[ix(v)] - p).norm());
 }
 
-void GeodesicSolver::relax_from(VertexId v, GeodesicMethod method, std::vector<double>& dist) {
+void GeodesicSolver::drop_stale(Front& front) {
+  while (!front.heap.empty()) {
+    const HeapEntry& top = front.heap.front();
+    if (!front.settled[ix(top.v)] && top.d == (*front.dist)[ix(top.v)]) return;
+    std::pop_heap(front.heap.begin(), front.heap.end(), std::greater<>{});
+    front.heap.pop_back();
+  }
+}
+
+VertexId GeodesicSolver::settle_next(Front& front, GeodesicMethod method) {
+  drop_stale(front);
+  if (front.heap.empty()) return -1;
+  std::pop_heap(front.heap.begin(), front.heap.end(), std::greater<>{});
+  const VertexId v = front.heap.back().v;
+  front.heap.pop_back();
+  front.settled[ix(v)] = 1;
+  relax_from(front, v, method);
+  return v;
+}
+
+void GeodesicSolver::relax_from(Front& front, VertexId v, GeodesicMethod method) {
+  const std::vector<double>& dist = *front.dist;
   const Vec3& pv = mesh_.vertices[ix(v)];
-  for (VertexId n : topo_.vertex_neighbors(v)) offer(n, dist[ix(v)] + (mesh_.vertices[ix(n)] - pv).norm(), dist);
+  for (VertexId n : topo_.vertex_neighbors(v)) offer(front, n, dist[ix(v)] + (mesh_.vertices[ix(n)] - pv).norm());
   if (method != GeodesicMethod::kExact) return;
   for (FaceId f : topo_.vertex_faces(v)) {
     const Face& face = mesh_.faces[ix(f)];
@@ -70,52 +92,116 @@ void GeodesicSolver::relax_from(VertexId v, GeodesicMethod method, std::vector<d
     const VertexId a = face[(k + 1) % 3], b = face[(k + 2) % 3];
     const Vec3& pa = mesh_.vertices[ix(a)];
     const Vec3& pb = mesh_.vertices[ix(b)];
-    if (settled_[ix(a)]) offer(b, unfolded_point_source_distance(pv, pa, pb, dist[ix(v)], dist[ix(a)]), dist);
-    if (settled_[ix(b)]) offer(a, unfolded_point_source_distance(pv, pb, pa, dist[ix(v)], dist[ix(b)]), dist);
+    if (front.settled[ix(a)]) offer(front, b, unfolded_point_source_distance(pv, pa, pb, dist[ix(v)], dist[ix(a)]));
+    if (front.settled[ix(b)]) offer(front, a, unfolded_point_source_distance(pv, pb, pa, dist[ix(v)], dist[ix(b)]));
   }
 }
 
-void GeodesicSolver::march(double max_d, FaceId stop_face, GeodesicMethod method, std::vector<double>& dist) {
-  while (!heap_.empty()) {
-    std::pop_heap(heap_.begin(), heap_.end(), std::greater<>{});
-    const HeapEntry top = heap_.back();
-    heap_.pop_back();
-    if (settled_[ix(top.v)] || top.d != dist[ix(top.v)]) continue;  // stale entry
-    if (top.d > max_d) {
-      offer(top.v, top.d, dist);  // keep it tentative; cleared below
-      break;
-    }
-    settled_[ix(top.v)] = 1;
-    relax_from(top.v, method, dist);
-    if (stop_face >= 0) {
-      // Once the target's corners are settled, only vertices nearer than them can still
-      // shorten them (through a re-opening): march on up to the farthest corner, then stop.
-      const Face& sf = mesh_.faces[ix(stop_face)];
-      if (settled_[ix(sf[0])] && settled_[ix(sf[1])] && settled_[ix(sf[2])]) {
-        max_d = std::min(max_d, std::max({dist[ix(sf[0])], dist[ix(sf[1])], dist[ix(sf[2])]}));
-      }
-    }
-  }
+void GeodesicSolver::clear_unsettled(Front& front) {
+  std::vector<double>& dist = *front.dist;
   for (std::size_t v = 0; v < dist.size(); ++v) {
-    if (!settled_[v]) dist[v] = kInfinity;
+    if (!front.settled[v]) dist[v] = kInfinity;
   }
 }
 
 void GeodesicSolver::distances_from(const SurfacePoint& source, double max_distance_m, GeodesicMethod method,
                                     std::vector<double>& dist) {
-  seed(source, dist);
-  march(max_distance_m, -1, method, dist);
+  front_a_.dist = &dist;
+  seed(source, front_a_);
+  for (;;) {
+    drop_stale(front_a_);
+    if (front_a_.top() > max_distance_m || settle_next(front_a_, method) < 0) break;
+  }
+  clear_unsettled(front_a_);
 }
 
-double GeodesicSolver::distance_between(const SurfacePoint& source, const SurfacePoint& target,
-                                        GeodesicMethod method, std::vector<double>& dist) {
-  FM_ASSERT(target.face >= 0 && ix(target.face) < mesh_.num_faces(), "geodesic target face out of range");
-  seed(source, dist);
-  march(kInfinity, target.face, method, dist);
-  if (source.face == target.face) {
-    return (surface_position(mesh_, source) - surface_position(mesh_, target)).norm();
+void GeodesicSolver::descend(const std::vector<double>& field, VertexId v, std::vector<VertexId>& path) const {
+  for (;;) {
+    path.push_back(v);
+    VertexId next = v;
+    for (VertexId w : topo_.vertex_neighbors(v)) {
+      if (field[ix(w)] < field[ix(next)]) next = w;
+    }
+    if (next == v) return;
+    v = next;
   }
-  return distance_at(dist, target, method);
+}
+
+double GeodesicSolver::one_sided_distance(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                                          std::vector<double>& field_a, std::vector<VertexId>& path) {
+  front_a_.dist = &field_a;
+  seed(a, front_a_);
+  const Face& target = mesh_.faces[ix(b.face)];
+  double limit = kInfinity;
+  for (;;) {
+    drop_stale(front_a_);
+    if (front_a_.top() > limit || settle_next(front_a_, method) < 0) break;
+    // Once the target's corners are settled only nearer vertices can still shorten them
+    // (through a re-opening): march on up to the farthest corner, then stop.
+    if (limit == kInfinity && front_a_.settled[ix(target[0])] && front_a_.settled[ix(target[1])] &&
+        front_a_.settled[ix(target[2])]) {
+      limit = std::max({field_a[ix(target[0])], field_a[ix(target[1])], field_a[ix(target[2])]});
+    }
+  }
+  clear_unsettled(front_a_);
+  const Vec3 pb = surface_position(mesh_, b);
+  VertexId corner = target[0];
+  for (VertexId v : target) {
+    if (field_a[ix(v)] + (mesh_.vertices[ix(v)] - pb).norm() <
+        field_a[ix(corner)] + (mesh_.vertices[ix(corner)] - pb).norm()) {
+      corner = v;
+    }
+  }
+  descend(field_a, corner, path);
+  std::reverse(path.begin(), path.end());
+  return distance_at(field_a, b, method);
+}
+
+double GeodesicSolver::two_sided_distance(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                                          std::vector<double>& field_a, std::vector<double>& field_b,
+                                          std::vector<VertexId>& path) {
+  front_a_.dist = &field_a;
+  front_b_.dist = &field_b;
+  seed(a, front_a_);
+  seed(b, front_b_);
+  double best = kInfinity;
+  VertexId meet = -1;
+  for (;;) {
+    drop_stale(front_a_);
+    drop_stale(front_b_);
+    // Bidirectional stop: no path through an unsettled vertex can beat `best` any more.
+    if (front_a_.top() + front_b_.top() >= best) break;
+    const bool grow_a = front_a_.top() <= front_b_.top();
+    Front& grown = grow_a ? front_a_ : front_b_;
+    const Front& other = grow_a ? front_b_ : front_a_;
+    const VertexId v = settle_next(grown, method);
+    if (v < 0) break;
+    if (other.settled[ix(v)] && field_a[ix(v)] + field_b[ix(v)] < best) {
+      best = field_a[ix(v)] + field_b[ix(v)];
+      meet = v;
+    }
+  }
+  clear_unsettled(front_a_);
+  clear_unsettled(front_b_);
+  if (meet < 0) return kInfinity;
+  descend(field_a, meet, path);
+  std::reverse(path.begin(), path.end());
+  path.pop_back();  // meet is the first vertex of the other half
+  descend(field_b, meet, path);
+  return best;
+}
+
+double GeodesicSolver::distance_between(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                                        std::vector<double>& field_a, std::vector<double>& field_b,
+                                        std::vector<VertexId>& path) {
+  FM_ASSERT(b.face >= 0 && ix(b.face) < mesh_.num_faces(), "geodesic target face out of range");
+  path.clear();
+  if (a.face == b.face) {
+    for (VertexId v : mesh_.faces[ix(a.face)]) path.push_back(v);
+    return (surface_position(mesh_, a) - surface_position(mesh_, b)).norm();
+  }
+  return method == GeodesicMethod::kDijkstra ? two_sided_distance(a, b, method, field_a, field_b, path)
+                                             : one_sided_distance(a, b, method, field_a, path);
 }
 
 double GeodesicSolver::distance_at(const std::vector<double>& dist, const SurfacePoint& p,

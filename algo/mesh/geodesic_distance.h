@@ -46,11 +46,15 @@ class GeodesicSolver {
   void distances_from(const SurfacePoint& source, double max_distance_m, GeodesicMethod method,
                       std::vector<double>& dist);
 
-  // Distance from `source` to the surface point `target`, stopping the front as soon as the
-  // target's face is settled; `dist` holds the partial field (as distances_from) for path
-  // tracing. Returns kInfinity if unreachable (another component).
-  double distance_between(const SurfacePoint& source, const SurfacePoint& target, GeodesicMethod method,
-                          std::vector<double>& dist);
+  // Shortest path between two surface points. `path` receives the vertices of an edge path
+  // that follows it (greedy descent of the distance fields, within about one edge length of the
+  // geodesic), from a's face to b's face.
+  //  - kExact: one front from a, stopped once b's face is settled; b is unfolded into its face.
+  //  - kDijkstra: two fronts, one from each end, meeting in the middle (about half the area of
+  //    one front). Exact for the edge-graph metric, where every path runs through vertices.
+  // `field_a`, `field_b` are work buffers (partial fields). Returns kInfinity if unreachable.
+  double distance_between(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                          std::vector<double>& field_a, std::vector<double>& field_b, std::vector<VertexId>& path);
 
   // Distance at a surface point, from a vertex field computed by distances_from() with the same
   // method: the exact method unfolds the point into its face against each pair of corners.
@@ -62,16 +66,30 @@ class GeodesicSolver {
     VertexId v;
     bool operator>(const HeapEntry& o) const { return d != o.d ? d > o.d : v > o.v; }
   };
-  void seed(const SurfacePoint& source, std::vector<double>& dist);
-  void relax_from(VertexId v, GeodesicMethod method, std::vector<double>& dist);
-  void offer(VertexId v, double d, std::vector<double>& dist);
-  // Runs the front; stops when the popped distance exceeds max_d or `stop_face` is settled.
-  void march(double max_d, FaceId stop_face, GeodesicMethod method, std::vector<double>& dist);
+  // One propagating front: its heap, settled flags and the field it writes.
+  struct Front {
+    std::vector<HeapEntry> heap;
+    std::vector<std::uint8_t> settled;
+    std::vector<double>* dist = nullptr;
+    double top() const { return heap.empty() ? kInfinity : heap.front().d; }
+  };
+  void seed(const SurfacePoint& source, Front& front);
+  void offer(Front& front, VertexId v, double d);
+  void drop_stale(Front& front);  // afterwards top() is the next vertex's true distance
+  // Settles the nearest open vertex and relaxes its neighbours; -1 when the front is exhausted.
+  VertexId settle_next(Front& front, GeodesicMethod method);
+  void relax_from(Front& front, VertexId v, GeodesicMethod method);
+  static void clear_unsettled(Front& front);
+  double one_sided_distance(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                            std::vector<double>& field_a, std::vector<VertexId>& path);
+  double two_sided_distance(const SurfacePoint& a, const SurfacePoint& b, GeodesicMethod method,
+                            std::vector<double>& field_a, std::vector<double>& field_b, std::vector<VertexId>& path);
+  // Appends the greedy descent of `field` from v (v included) to the field's minimum.
+  void descend(const std::vector<double>& field, VertexId v, std::vector<VertexId>& path) const;
 
   const TriMesh& mesh_;
   const MeshTopology& topo_;
-  std::vector<HeapEntry> heap_;
-  std::vector<std::uint8_t> settled_;
+  Front front_a_, front_b_;
 };
 
 // Distance to x3 in the plane of triangle (x1, x2, x3) from a point source whose distances to

@@ -1,5 +1,6 @@
 #include "algo/mesh/geodesic_distance.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -108,13 +109,25 @@ TEST(GeodesicDistance, SymmetricAndConsistentWithField) {
   GeodesicSolver solver(m, topo);
   const SurfacePoint a{10, Vec3(0.2, 0.3, 0.5)};
   const SurfacePoint b{static_cast<FaceId>(m.num_faces() / 2), Vec3(0.6, 0.1, 0.3)};
-  std::vector<double> field;
+  std::vector<double> field, field_b;
+  std::vector<VertexId> path;
   for (const GeodesicMethod method : {GeodesicMethod::kExact, GeodesicMethod::kDijkstra}) {
-    const double ab = solver.distance_between(a, b, method, field);
-    const double ba = solver.distance_between(b, a, method, field);
-    EXPECT_NEAR(ab, ba, 0.005 * ab) << geodesic_method_name(method);
+    SCOPED_TRACE(geodesic_method_name(method));
+    const double ab = solver.distance_between(a, b, method, field, field_b, path);
+    ASSERT_FALSE(path.empty());
+    // The edge path starts at a's face and ends at b's face, through neighbouring vertices.
+    const Face& fa = m.faces[ix(a.face)];
+    const Face& fb = m.faces[ix(b.face)];
+    EXPECT_TRUE(std::find(fa.begin(), fa.end(), path.front()) != fa.end());
+    EXPECT_TRUE(std::find(fb.begin(), fb.end(), path.back()) != fb.end());
+    for (std::size_t i = 1; i < path.size(); ++i) EXPECT_GE(topo.find_edge(path[i - 1], path[i]), 0);
+    const double ba = solver.distance_between(b, a, method, field, field_b, path);
+    // The exact method is one-sided, so a->b and b->a differ by its discretisation error; the
+    // Dijkstra graph metric is symmetric to rounding.
+    EXPECT_NEAR(ab, ba, (method == GeodesicMethod::kExact ? kExactTolerance : 1e-12) * ab);
+    // The full field from a, read at b, gives the same answer as the early-stopped front.
     solver.distances_from(a, 10.0, method, field);
-    EXPECT_NEAR(solver.distance_at(field, b, method), ab, 1e-12);
+    EXPECT_NEAR(solver.distance_at(field, b, method), ab, 1e-12 * ab);
   }
 }
 
