@@ -33,3 +33,8 @@ endif()
 if(FM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+fm_add_test(fm_test_stats
+  SOURCES algo/stats/special_functions_test.cpp algo/stats/univariate_test.cpp
+          algo/stats/bivariate_test.cpp algo/stats/cfa_test.cpp
+  LIBS fm_algo_stats LABELS algo)
+target_compile_definitions(fm_test_stats PRIVATE FM_STATS_REF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/algo/stats/reference")

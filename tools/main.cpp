@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
     fm::tools::Runner chosen;
     fm::tools::add_features_command(app, chosen);
     fm::tools::add_demo_command(app, chosen);
+    fm::tools::add_study_command(app, chosen);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
