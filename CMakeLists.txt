@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(facemorph VERSION 0.1.0 LANGUAGES CXX)
+project(facemorph VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -30,6 +30,7 @@ include(toolchain/deps.cmake)
 
 add_subdirectory(algo)
 add_subdirectory(storage)
+add_subdirectory(drivers)
 add_subdirectory(sim)
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)

@@ -7,11 +7,20 @@ ASAN_DIR   ?= build/asan
 CMAKE_ARGS ?=
 
 HOST_PKGS := cmake g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
-             libgtest-dev libgmock-dev libbenchmark-dev
+             libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: all deps build build-asan demo test test-host test-asan cross-test bench clean
+# Cross build for the board (aarch64), tests run under qemu-aarch64 (toolchain/README.md).
+CROSS_DIR        ?= build/board
+CROSS_CMAKE_ARGS ?=
+CROSS_TOOLCHAIN  := $(CURDIR)/toolchain/aarch64-linux-gnu.cmake
+# arm64 (multiarch) -dev packages the board build links; header-only ones (Eigen3, nlohmann-json,
+# CLI11) are arch "all" and come with HOST_PKGS.
+CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev
+CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
+
+.PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean
 
 all: build
 
@@ -40,7 +49,31 @@ test-host: build
 test-asan: build-asan
 	cd $(ASAN_DIR) && ctest --output-on-failure -j$(JOBS)
 
-test: test-host test-asan
+# Like deps: adds the arm64 dpkg architecture and installs only what is missing.
+cross-deps: deps
+	@dpkg --print-foreign-architectures | grep -qx arm64 || { echo "adding dpkg architecture arm64"; $(SUDO) dpkg --add-architecture arm64; }
+	@missing=$$(for p in $(CROSS_PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing:$$missing"; \
+	  $(SUDO) apt-get update -q && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $$missing; \
+	fi
+
+cross-build: cross-deps
+	cmake -S . -B $(CROSS_DIR) -DCMAKE_TOOLCHAIN_FILE=$(CROSS_TOOLCHAIN) -DCMAKE_BUILD_TYPE=Release \
+	  -DFM_BUILD_BENCHMARKS=OFF $(CROSS_CMAKE_ARGS)
+	cmake --build $(CROSS_DIR) -j$(JOBS)
+
+# Runs the aarch64 tests under qemu-aarch64, except those labelled no-qemu (NO_QEMU "<reason>").
+cross-test: cross-build
+	@cd $(CROSS_DIR) && excluded=$$(ctest -N -L no-qemu | sed -n 's/^ *Test *#[0-9]*: /  /p'); \
+	if [ -n "$$excluded" ]; then \
+	  echo "cross-test: not run under qemu (label no-qemu):"; echo "$$excluded"; \
+	  echo "cross-test: reasons (NO_QEMU in tests/):"; \
+	  cd $(CURDIR) && grep -rn --include=CMakeLists.txt 'NO_QEMU "' tests | sed 's/^/  /'; \
+	else echo "cross-test: no test is labelled no-qemu; running all under qemu"; fi
+	cd $(CROSS_DIR) && ctest --output-on-failure --no-tests=error -j$(JOBS) -LE no-qemu
+
+test: test-host test-asan cross-test
 
 bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features

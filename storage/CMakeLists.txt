@@ -1,3 +1,4 @@
-# storage/files: file formats (PLY meshes, landmark JSON). SQLite storage comes with the daemon.
-add_library(fm_storage_files files/ply.cpp files/landmarks_json.cpp files/atomic_write.cpp)
-target_link_libraries(fm_storage_files PUBLIC fm_algo_mesh PRIVATE nlohmann_json::nlohmann_json fm_warnings)
+# storage/files: file formats (PLY meshes, landmark JSON, PNG previews, atomic writes).
+# SQLite storage comes with the daemon.
+add_library(fm_storage_files files/ply.cpp files/landmarks_json.cpp files/atomic_write.cpp files/png_image.cpp)
+target_link_libraries(fm_storage_files PUBLIC fm_algo_mesh PRIVATE nlohmann_json::nlohmann_json PNG::PNG fm_warnings)

@@ -1,6 +1,10 @@
 # Every third-party dependency is found here, once (STYLE G21). Debian 12 packages only.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
+find_package(PNG REQUIRED)                      # previews (storage/files/png_image)
+find_package(PkgConfig REQUIRED)
+# libfreenect: the fakenect replay test links the real API (its fakenect build replays recordings).
+pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 if(FM_BUILD_TOOLS)
   find_package(CLI11 2.1 REQUIRED)
 endif()

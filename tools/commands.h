@@ -18,5 +18,7 @@ using Runner = std::function<int()>;
 void add_features_command(CLI::App& app, Runner& chosen);
 void add_demo_command(CLI::App& app, Runner& chosen);
 void add_study_command(CLI::App& app, Runner& chosen);
+void add_simulate_command(CLI::App& app, Runner& chosen);
+void add_head_command(CLI::App& app, Runner& chosen);
 
 }  // namespace fm::tools

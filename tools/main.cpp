@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
     fm::tools::add_features_command(app, chosen);
     fm::tools::add_demo_command(app, chosen);
     fm::tools::add_study_command(app, chosen);
+    fm::tools::add_simulate_command(app, chosen);
+    fm::tools::add_head_command(app, chosen);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

@@ -1,0 +1,37 @@
+// A depth sensor or a recording, behind one small interface (STYLE G11). Frames are libfreenect's
+// raw 11-bit disparity (kKinectNoData = no data), row-major, width x height of info().
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+
+#include "algo/core/camera.h"
+#include "algo/core/result.h"
+
+namespace fm {
+
+struct SensorInfo {
+  std::string model;       // "kinect1", ...
+  Intrinsics intrinsics;   // of the depth image
+  std::string source;      // device serial or recording path
+};
+
+struct FrameMeta {
+  std::int64_t index = 0;       // 0-based frame number
+  double time_s = 0.0;          // seconds since the start of the stream
+  std::uint32_t timestamp = 0;  // the sensor's own counter
+};
+
+class DepthSource {
+ public:
+  virtual ~DepthSource() = default;
+  virtual const SensorInfo& info() const = 0;
+  // Fills raw (width*height values) with the next frame; std::nullopt at the end of a recording.
+  // Pre: raw.size() == width * height. Allocates nothing per frame.
+  [[nodiscard]] virtual Result<std::optional<FrameMeta>> read(std::span<std::uint16_t> raw) = 0;
+  virtual int poll_fd() const { return -1; }  // for the daemon's epoll; -1 = always ready
+};
+
+}  // namespace fm

@@ -1,0 +1,32 @@
+// The head a command works on: generated (--subject-seed, --sex, --fat, --size) or brought by the
+// user (--head H.ply --landmarks L.json: metres, +y up, +z out of the face).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "algo/core/result.h"
+#include "algo/mesh/tri_mesh.h"
+
+namespace fm::tools {
+
+struct HeadChoice {
+  std::uint32_t subject_seed = 1;
+  std::string sex = "f";
+  double fat = 0.0;
+  double size = 1.0;
+  std::string head_path, landmarks_path;
+};
+
+struct HeadModel {
+  TriMesh mesh;
+  FaceLandmarks landmarks;
+  std::string description;  // e.g. "generated head (seed 3, f, fat 0.50, size 1.00)"
+};
+
+void add_head_options(CLI::App& sub, HeadChoice& choice);
+Result<HeadModel> load_head(const HeadChoice& choice);
+
+}  // namespace fm::tools
