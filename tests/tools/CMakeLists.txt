@@ -1,9 +1,11 @@
 # The CLI end to end: real files, real exit codes. Runs the binary through the cross emulator
 # when there is one (qemu-user cannot exec a foreign binary from inside another one).
-find_program(BASH bash REQUIRED)
 add_test(NAME cli.features COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_features_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.features PROPERTIES LABELS tools)
 add_test(NAME cli.study COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_study_test.sh
          ${PROJECT_SOURCE_DIR}/tests/algo/stats/reference ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.study PROPERTIES LABELS tools)
+add_test(NAME cli.simulate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_simulate_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.simulate PROPERTIES LABELS tools)
