@@ -4,13 +4,34 @@ include(GoogleTest)
 add_library(fm_test_support support/shapes.cpp)
 target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
 
-# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...])
-# One executable per suite; each TEST() becomes its own ctest entry.
+find_program(BASH bash REQUIRED)
+
+# fm_add_test(<name> SOURCES ... LIBS ... [LABELS label] [NO_QEMU "reason"])
+# One executable per suite; each TEST() becomes its own ctest entry. NO_QEMU keeps the suite out
+# of the emulated aarch64 run (label no-qemu, toolchain/README.md); the reason is required.
+# One label only: gtest_discover_tests flattens a list given in PROPERTIES (CMake 3.25).
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "LABELS;NO_QEMU" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${T_LABELS}")
+  set(label "${T_LABELS}")
+  if(DEFINED T_NO_QEMU)
+    set(label no-qemu)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${label}")
+endfunction()
+
+# fm_no_qemu(<test> NO_QEMU "reason"): the same for a plain add_test() test.
+function(fm_no_qemu test)
+  cmake_parse_arguments(T "" "NO_QEMU" "" ${ARGN})
+  if(NOT T_NO_QEMU)
+    message(FATAL_ERROR "fm_no_qemu(${test}): the reason (NO_QEMU \"...\") is required")
+  endif()
+  get_test_property(${test} LABELS labels)
+  if(NOT labels)
+    set(labels "")
+  endif()
+  set_tests_properties(${test} PROPERTIES LABELS "${labels};no-qemu")
 endfunction()
 
 fm_add_test(fm_test_mesh
@@ -25,8 +46,8 @@ fm_add_test(fm_test_storage_files
   SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
-  SOURCES sim/simple_head_test.cpp
-  LIBS fm_sim fm_algo_mesh LABELS sim)
+  SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
+  LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim)
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
@@ -38,3 +59,29 @@ fm_add_test(fm_test_stats
           algo/stats/bivariate_test.cpp algo/stats/cfa_test.cpp
   LIBS fm_algo_stats LABELS algo)
 target_compile_definitions(fm_test_stats PRIVATE FM_STATS_REF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/algo/stats/reference")
+
+fm_add_test(fm_test_drivers
+  SOURCES drivers/fakenect_recording_test.cpp
+  LIBS fm_drv_depth fm_storage_files LABELS drivers)
+
+# Replay through libfreenect itself (the C check program uses only libfreenect's API).
+add_executable(fm_fakenect_replay_check drivers/fakenect_replay_check.c)
+target_link_libraries(fm_fakenect_replay_check PRIVATE PkgConfig::FREENECT)
+if(FM_BUILD_TOOLS)
+  add_test(NAME drivers.fakenect_replay
+           COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/drivers/fakenect_replay_test.sh
+                   $<TARGET_FILE:facemorph> $<TARGET_FILE:fm_fakenect_replay_check>)
+  set_tests_properties(drivers.fakenect_replay PROPERTIES LABELS drivers)
+  fm_no_qemu(drivers.fakenect_replay NO_QEMU "Debian's fakenect wrapper hard-codes the x86_64 fakenect library path")
+endif()
+
+fm_add_test(fm_test_surface
+  SOURCES algo/surface/poisson_reconstructor_test.cpp algo/surface/trim_to_observed_test.cpp
+          algo/surface/compare_surfaces_test.cpp algo/surface/surface_timing_test.cpp
+          algo/surface/poisson_allocation_test.cpp
+  LIBS fm_algo_surface fm_algo_mesh fm_sim LABELS algo)
+
+fm_add_test(fm_test_recon
+  SOURCES algo/recon/preprocess_test.cpp algo/recon/tsdf_volume_test.cpp algo/recon/raycast_test.cpp
+          algo/recon/icp_test.cpp algo/recon/reconstructor_test.cpp algo/recon/recon_scenes.cpp
+  LIBS fm_algo_recon fm_sim LABELS algo)

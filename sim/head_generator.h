@@ -1,0 +1,69 @@
+// An anatomical procedural head: skull, face, ears, neck and the top of the shoulders as one
+// clean mesh of FIXED topology, with its four ground-truth landmarks (issue 4, "Synthetic world").
+//
+// Every generated head has the same vertex count and the same faces array, and vertex i is the
+// same anatomical point on every head (the same fraction of arc length along the same meridian
+// from the crown), so that a statistical shape model can be built from generated heads.
+// The identity seed drives the face shape, `sex` the size and proportions, `fat` the soft
+// tissue of the face periphery and the neck (the pattern of the paper's Figure 5: cheeks,
+// jowls, under the chin, jaw line and neck grow; nose, eyes and mouth hardly move).
+//
+// Frame (DESIGN.md "File formats elsewhere"): metres, +y up, +z out of the face, +x = the
+// subject's left, origin near the head centre (the eye line is about 2 cm above it).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "algo/core/types.h"
+#include "algo/mesh/tri_mesh.h"
+
+namespace fm::sim {
+
+enum class Sex : std::uint8_t { kFemale, kMale };
+
+struct HeadParams {
+  Sex sex = Sex::kFemale;
+  std::uint32_t identity_seed = 0;  // face-shape variation between people (std::mt19937)
+  double fat = 0.0;                 // adiposity 0..1
+  double size = 1.0;                // overall scale, 0.8..1.2; the eye spacing stays the identity's
+};
+
+struct GeneratedHead {
+  TriMesh mesh;
+  FaceLandmarks landmarks;  // on the smooth skin, within 0.1 mm of the mesh (the nose tip is a vertex)
+};
+
+// The identity's face-shape factors (1 = population mean of its sex) and interpupillary
+// distance, as drawn from the seed. Exposed so that tests and studies can see what varied.
+struct HeadIdentity {
+  double ipd_m = 0.0;  // 55..70 mm: female N(61.7, 3.5), male N(64, 3.5) mm, clipped
+  double nose_length = 1.0, nose_projection = 1.0, nose_width = 1.0;
+  double chin_projection = 1.0, chin_height = 1.0;
+  double jaw_width = 1.0, cheek_fullness = 1.0, brow_ridge = 1.0;
+  double face_height = 1.0, face_width = 1.0, head_length = 1.0;
+  double stature = 1.0;  // individual size variation on top of the sex's mean size
+};
+
+// Deterministic on every platform: raw 32-bit std::mt19937 outputs mapped to (0, 1) by
+// (x + 0.5) / 2^32, normals by Box-Muller, each factor clipped to +-2.5 sd.
+HeadIdentity draw_identity(Sex sex, std::uint32_t identity_seed);
+
+// Builds the head. Mesh: one connected manifold component, faces counter-clockwise seen from
+// outside, exactly one boundary loop (the horizontal cut through the chest and shoulders,
+// about 17 cm below the chin), no duplicates, no degenerate faces; about 1.2-1.4 mm edges on
+// the face, coarser on the back of the head and the shoulders. Landmarks: eye centres = the
+// closed eyelid straight in front (+z) of each eyeball centre; nose tip = the most anterior
+// point of the nose; chin = the most anterior point of the chin on the midline (pogonion).
+// Pre: 0 <= fat <= 1, 0.5 <= size <= 1.5 (else FM_ASSERT).
+// Deterministic (bit-identical vertices for equal params); allocates; thread-safe. The first
+// call also builds the shared mesh template (about as expensive as one head).
+GeneratedHead generate_head(const HeadParams& p);
+
+// `steps` heads of one identity with fat = 0, 1/(steps-1), ..., 1. Pre: steps >= 2.
+std::vector<GeneratedHead> fattening_series(const HeadParams& base, int steps = 10);
+
+// Distance between the eye centres (D_eye of the paper).
+double interpupillary_distance(const FaceLandmarks& lm);
+
+}  // namespace fm::sim
