@@ -2,4 +2,6 @@
 add_subdirectory(core)
 add_subdirectory(mesh)
 add_subdirectory(features)
+add_subdirectory(surface)
 add_subdirectory(stats)
+add_subdirectory(recon)

@@ -1,4 +1,3 @@
-include(GoogleTest)
 
 # Test support: analytic shapes and helpers shared by every suite.
 add_library(fm_test_support support/shapes.cpp)
@@ -6,19 +5,22 @@ target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
 
 find_program(BASH bash REQUIRED)
 
-# fm_add_test(<name> SOURCES ... LIBS ... [LABELS label] [NO_QEMU "reason"])
-# One executable per suite; each TEST() becomes its own ctest entry. NO_QEMU keeps the suite out
-# of the emulated aarch64 run (label no-qemu, toolchain/README.md); the reason is required.
-# One label only: gtest_discover_tests flattens a list given in PROPERTIES (CMake 3.25).
+# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [NO_QEMU "reason"])
+# One executable per suite and one ctest test per executable: a suite builds its shared
+# fixtures (generated heads, sphere meshes) once, which matters under ASan and qemu-aarch64
+# (10-30x slower). `ctest -R <suite>` selects a suite; `--gtest_filter` one test inside it.
+# NO_QEMU keeps the suite out of the emulated aarch64 run (label no-qemu, toolchain/README.md);
+# the reason is required.
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "LABELS;NO_QEMU" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "NO_QEMU" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
-  set(label "${T_LABELS}")
+  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+  set(labels ${T_LABELS})
   if(DEFINED T_NO_QEMU)
-    set(label no-qemu)
+    list(APPEND labels no-qemu)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${label}")
+  set_tests_properties(${name} PROPERTIES LABELS "${labels}")
 endfunction()
 
 # fm_no_qemu(<test> NO_QEMU "reason"): the same for a plain add_test() test.

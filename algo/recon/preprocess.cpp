@@ -1,0 +1,203 @@
+#include "algo/recon/preprocess.h"
+
+#include <cmath>
+
+#include "algo/core/assert.h"
+
+namespace fm::recon {
+namespace {
+
+std::size_t at(int u, int v, int width) noexcept {
+  return static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+}
+
+std::size_t pixels(const LevelIntrinsics& li) noexcept {
+  return static_cast<std::size_t>(li.width) * static_cast<std::size_t>(li.height);
+}
+
+}  // namespace
+
+FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& params) : p_(params) {
+  FM_ASSERT(intr.width > 0 && intr.height > 0 && intr.width % 4 == 0 && intr.height % 4 == 0,
+            "image size must be positive and divisible by 4");
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    const auto li = static_cast<std::size_t>(l);
+    intr_[li] = level_intrinsics(intr, l, true);
+    filtered_[li].assign(pixels(intr_[li]), 0.0f);
+    maps_[li].resize(intr_[li].width, intr_[li].height);
+  }
+  converted_.assign(pixels(intr_[0]), 0.0f);
+  depth_.assign(pixels(intr_[0]), 0.0f);
+  const float two_s2 = 2.0f * p_.bilateral_sigma_px * p_.bilateral_sigma_px;
+  for (int dv = -kRadius; dv <= kRadius; ++dv) {
+    for (int du = -kRadius; du <= kRadius; ++du) {
+      spatial_w_[static_cast<std::size_t>((dv + kRadius) * 7 + du + kRadius)] =
+          std::exp(-static_cast<float>(du * du + dv * dv) / two_s2);
+    }
+  }
+  const float range_max = 3.0f * p_.bilateral_sigma_m;
+  range_bin_inv_ = static_cast<float>(range_w_.size()) / range_max;
+  for (std::size_t i = 0; i < range_w_.size(); ++i) {
+    const float dz = (static_cast<float>(i) + 0.5f) / range_bin_inv_;
+    range_w_[i] = std::exp(-dz * dz / (2.0f * p_.bilateral_sigma_m * p_.bilateral_sigma_m));
+  }
+}
+
+void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {
+  FM_ASSERT(raw.size() == depth_.size(), "raw frame size does not match the intrinsics");
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const auto z = static_cast<float>(kinect_raw_to_metres(raw[i]));
+    converted_[i] = (z >= p_.min_depth_m && z <= p_.max_depth_m) ? z : 0.0f;
+  }
+  remove_flying_pixels();
+}
+
+void FramePyramid::remove_flying_pixels() noexcept {
+  const int w = intr_[0].width, h = intr_[0].height;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float z = converted_[at(u, v, w)];
+      bool keep = z > 0.0f && u > 0 && v > 0 && u < w - 1 && v < h - 1;
+      const float limit = p_.flying_jump_rel * z;
+      for (int dv = -1; keep && dv <= 1; ++dv) {
+        for (int du = -1; du <= 1; ++du) {
+          const float zn = converted_[at(u + du, v + dv, w)];
+          if (zn > 0.0f && std::fabs(zn - z) > limit) keep = false;
+        }
+      }
+      depth_[at(u, v, w)] = keep ? z : 0.0f;
+    }
+  }
+}
+
+int FramePyramid::mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept {
+  const LevelIntrinsics& li = intr_[0];
+  const float r2 = radius_m * radius_m;
+  int kept = 0;
+  for (int v = 0; v < li.height; ++v) {
+    for (int u = 0; u < li.width; ++u) {
+      float& z = depth_[at(u, v, li.width)];
+      if (z <= 0.0f) continue;
+      if ((li.backproject(u, v, z) - centre_cam).squaredNorm() > r2) {
+        z = 0.0f;
+      } else {
+        ++kept;
+      }
+    }
+  }
+  return kept;
+}
+
+void FramePyramid::build_levels() noexcept {
+  bilateral();
+  for (int l = 1; l < kPyramidLevels; ++l) downsample(l);
+  for (int l = 0; l < kPyramidLevels; ++l) compute_maps(l);
+}
+
+int FramePyramid::drop_points_below(float y_max_cam) noexcept {
+  for (PointNormalMap& m : maps_) {
+    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+      if (is_valid(m.vertices[i]) && m.vertices[i].y() > y_max_cam) {
+        m.vertices[i] = invalid_vec3f();
+        m.normals[i] = invalid_vec3f();
+      }
+    }
+  }
+  const PointNormalMap& m0 = maps_[0];
+  valid_points_ = 0;
+  for (const Vec3f& n : m0.normals) valid_points_ += is_valid(n) ? 1 : 0;
+  return valid_points_;
+}
+
+void FramePyramid::bilateral() noexcept {
+  const int w = intr_[0].width, h = intr_[0].height;
+  std::vector<float>& out = filtered_[0];
+  const auto bins = static_cast<int>(range_w_.size());
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float z = depth_[at(u, v, w)];
+      if (z <= 0.0f) {
+        out[at(u, v, w)] = 0.0f;
+        continue;
+      }
+      float sum = 0.0f, wsum = 0.0f;
+      for (int dv = -kRadius; dv <= kRadius; ++dv) {
+        const int vv = v + dv;
+        if (vv < 0 || vv >= h) continue;
+        for (int du = -kRadius; du <= kRadius; ++du) {
+          const int uu = u + du;
+          if (uu < 0 || uu >= w) continue;
+          const float zn = depth_[at(uu, vv, w)];
+          if (zn <= 0.0f) continue;
+          const int bin = static_cast<int>(std::fabs(zn - z) * range_bin_inv_);
+          if (bin >= bins) continue;
+          const float wt = spatial_w_[static_cast<std::size_t>((dv + kRadius) * 7 + du + kRadius)] *
+                           range_w_[static_cast<std::size_t>(bin)];
+          sum += wt * zn;
+          wsum += wt;
+        }
+      }
+      out[at(u, v, w)] = sum / wsum;  // wsum > 0: the centre pixel always contributes
+    }
+  }
+}
+
+void FramePyramid::downsample(int level) noexcept {
+  const std::vector<float>& in = filtered_[static_cast<std::size_t>(level - 1)];
+  std::vector<float>& out = filtered_[static_cast<std::size_t>(level)];
+  const int wi = intr_[static_cast<std::size_t>(level - 1)].width;
+  const LevelIntrinsics& lo = intr_[static_cast<std::size_t>(level)];
+  for (int v = 0; v < lo.height; ++v) {
+    for (int u = 0; u < lo.width; ++u) {
+      const std::array<float, 4> z{in[at(2 * u, 2 * v, wi)], in[at(2 * u + 1, 2 * v, wi)],
+                                   in[at(2 * u, 2 * v + 1, wi)], in[at(2 * u + 1, 2 * v + 1, wi)]};
+      float ref = 0.0f, sum = 0.0f;
+      int n = 0;
+      for (const float zi : z) {
+        if (zi <= 0.0f) continue;
+        if (n == 0) ref = zi;
+        if (std::fabs(zi - ref) > p_.pyramid_consistency_m) continue;
+        sum += zi;
+        ++n;
+      }
+      out[at(u, v, lo.width)] = n > 0 ? sum / static_cast<float>(n) : 0.0f;
+    }
+  }
+}
+
+void FramePyramid::compute_maps(int level) noexcept {
+  const auto l = static_cast<std::size_t>(level);
+  const LevelIntrinsics& li = intr_[l];
+  const std::vector<float>& z = filtered_[l];
+  PointNormalMap& m = maps_[l];
+  const float jump = p_.normal_jump_rel * static_cast<float>(1 << level);
+  int valid = 0;
+  for (int v = 0; v < li.height; ++v) {
+    for (int u = 0; u < li.width; ++u) {
+      const std::size_t i = at(u, v, li.width);
+      const float zc = z[i];
+      m.vertices[i] = zc > 0.0f ? li.backproject(u, v, zc) : invalid_vec3f();
+      m.normals[i] = invalid_vec3f();
+      if (zc <= 0.0f || u == 0 || v == 0 || u == li.width - 1 || v == li.height - 1) continue;
+      const float zl = z[i - 1], zr = z[i + 1], zu = z[i - static_cast<std::size_t>(li.width)],
+                  zd = z[i + static_cast<std::size_t>(li.width)];
+      const float lim = jump * zc;
+      if (zl <= 0 || zr <= 0 || zu <= 0 || zd <= 0 || std::fabs(zl - zc) > lim || std::fabs(zr - zc) > lim ||
+          std::fabs(zu - zc) > lim || std::fabs(zd - zc) > lim) {
+        continue;
+      }
+      const Vec3f dx = li.backproject(u + 1, v, zr) - li.backproject(u - 1, v, zl);
+      const Vec3f dy = li.backproject(u, v + 1, zd) - li.backproject(u, v - 1, zu);
+      Vec3f n = dx.cross(dy);
+      const float len = n.norm();
+      if (len <= 0.0f) continue;
+      n /= len;
+      if (n.dot(m.vertices[i]) > 0.0f) n = -n;  // face the camera
+      m.normals[i] = n;
+      ++valid;
+    }
+  }
+  if (level == 0) valid_points_ = valid;
+}
+
+}  // namespace fm::recon

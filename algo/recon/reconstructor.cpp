@@ -1,0 +1,71 @@
+#include "algo/recon/reconstructor.h"
+
+namespace fm::recon {
+
+Reconstructor::Reconstructor(const ReconstructorConfig& cfg)
+    : cfg_(cfg),
+      frame_(cfg.intrinsics, cfg.preprocess),
+      volume_(cfg.volume),
+      model_(cfg.intrinsics),
+      icp_ws_(cfg.intrinsics) {}
+
+void Reconstructor::reset() noexcept {
+  volume_.reset();
+  T_last_ = Pose::Identity();
+  initialized_ = false;
+  frames_fused_ = 0;
+}
+
+void Reconstructor::fuse_and_predict(const Pose& T_world_cam) noexcept {
+  volume_.integrate(frame_.depth_m(), frame_.intrinsics(0), T_world_cam);
+  ++frames_fused_;
+  raycast(volume_, T_world_cam, cfg_.raycast, model_);
+}
+
+FrameResult Reconstructor::process_frame(std::span<const std::uint16_t> raw) noexcept {
+  FrameResult res;
+  res.T_world_cam = T_last_;
+  frame_.load_raw(raw);
+  const HeadRoi roi = find_head_roi(frame_.depth_m(), frame_.intrinsics(0), cfg_.roi);
+  if (!roi.found) return res;
+  res.head_found = true;
+  res.roi_pixels = frame_.mask_outside_sphere(roi.centre_cam, roi.radius_m);
+  frame_.build_levels();
+  (void)frame_.drop_points_below(roi.centre_cam.y() + cfg_.roi.track_below_centre_m);
+  if (!initialized_) {
+    volume_.place(roi.centre_cam);  // world = this camera frame
+    initialized_ = true;
+    fuse_and_predict(T_last_);
+    res.fused = true;
+    res.quality = TrackQuality::kGood;
+    return res;
+  }
+  res.icp = icp_track(cfg_.icp, model_, frame_, T_last_, volume_.centre(), icp_ws_);
+  res.quality = res.icp.quality;
+  if (res.quality == TrackQuality::kLost) return res;
+  T_last_ = res.icp.T_world_cam;
+  res.T_world_cam = T_last_;
+  if (res.quality == TrackQuality::kGood || cfg_.fuse_poor) {
+    fuse_and_predict(T_last_);
+    res.fused = true;
+  } else {
+    raycast(volume_, T_last_, cfg_.raycast, model_);
+  }
+  return res;
+}
+
+Eigen::Isometry3d Reconstructor::T_head_world() const noexcept {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  T.translation() = -(T.linear() * volume_.centre().cast<double>());
+  return T;
+}
+
+void Reconstructor::extract_points(std::vector<Vec3>& points, std::vector<Vec3>& normals) const {
+  points.clear();
+  normals.clear();
+  if (!initialized_) return;
+  extract_surface_points(volume_, cfg_.surface, T_head_world(), points, normals);
+}
+
+}  // namespace fm::recon

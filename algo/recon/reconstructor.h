@@ -1,0 +1,99 @@
+// The reconstruction core per frame (DESIGN.md data flow): preprocess -> head ROI (stand-in,
+// head_roi.h: the sphere is fused, only its part above the chin is tracked) -> ICP against the
+// model raycast -> TSDF fusion -> raycast; after the last frame, oriented points on the zero
+// level set in the head frame.
+//
+// Frames: world = the camera frame of the first frame in which a head was found, attached to
+// the head (the sensor is fixed, the head moves; T_world_cam of frame k is the inverse of the
+// head motion from that first frame to frame k). The volume is centred on the head-ROI centre
+// of that first frame. Output (extract_points) frame "head": p_head = diag(1,-1,-1) (p_world -
+// c), c = the volume centre (about the head's centre): +x the sensor's right (the subject's
+// left), +y up, +z out of the face, as DESIGN.md wants, EXCEPT that any tilt of the sensor at
+// the first frame is kept (the simulated sensor looks up by ~10 deg; the later pose/landmark
+// stages align the head properly).
+//
+// Allocation: the constructor allocates everything (pyramid, volume, model maps, ICP rows);
+// process_frame() allocates nothing. Not thread-safe; one instance per worker thread.
+// Deterministic: the same frames give bit-identical output. No clock inside (STYLE G4): the
+// caller times the stages.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "algo/core/camera.h"
+#include "algo/core/types.h"
+#include "algo/recon/head_roi.h"
+#include "algo/recon/icp.h"
+#include "algo/recon/preprocess.h"
+#include "algo/recon/raycast.h"
+#include "algo/recon/surface_points.h"
+#include "algo/recon/tsdf_volume.h"
+
+namespace fm::recon {
+
+struct ReconstructorConfig {
+  Intrinsics intrinsics;
+  PreprocessParams preprocess;
+  HeadRoiParams roi;
+  VolumeConfig volume;
+  RaycastParams raycast;
+  IcpParams icp;
+  SurfacePointParams surface;
+  // Fuse frames tracked with quality kPoor (kLost never is). On by default: a poor inlier ratio
+  // mostly means that the frame sees surface the model does not have yet (the first frames,
+  // a new side of the face), which is exactly what fusion must add.
+  bool fuse_poor = true;
+};
+
+struct FrameResult {
+  bool head_found = false;  // the ROI stand-in found a head; if not, nothing else happened
+  bool fused = false;
+  TrackQuality quality = TrackQuality::kLost;
+  Pose T_world_cam = Pose::Identity();  // the estimate; the last accepted pose when lost
+  IcpResult icp;                        // default (iterations 0) for the first frame
+  int roi_pixels = 0;                   // level-0 pixels kept by the ROI
+};
+
+class Reconstructor {
+ public:
+  explicit Reconstructor(const ReconstructorConfig& cfg);
+
+  // raw: one frame of 11-bit Kinect disparities (kKinectNoData = none), width*height values.
+  // The first frame with a head places the volume and is fused at the identity; later frames
+  // are tracked from the last accepted pose against the model raycast from that pose; lost
+  // frames are not fused and leave the pose and model as they were, so a later frame can
+  // recover. Pre: raw.size() == width*height (else FM_ASSERT). Allocates nothing.
+  FrameResult process_frame(std::span<const std::uint16_t> raw) noexcept;
+
+  // Oriented points on the zero level set, head frame (see above), metres; clears and refills
+  // both vectors (capacity reused). Empty before the first fused frame.
+  void extract_points(std::vector<Vec3>& points, std::vector<Vec3>& normals) const;
+  // The output frame: p_head = T_head_world() * p_world.
+  Eigen::Isometry3d T_head_world() const noexcept;
+
+  // Starts a new scan in place (no allocation).
+  void reset() noexcept;
+
+  bool initialized() const noexcept { return initialized_; }
+  int frames_fused() const noexcept { return frames_fused_; }
+  const TsdfVolume& volume() const noexcept { return volume_; }
+  const FramePyramid& frame() const noexcept { return frame_; }
+  const ModelPyramid& model() const noexcept { return model_; }
+  const ReconstructorConfig& config() const noexcept { return cfg_; }
+
+ private:
+  void fuse_and_predict(const Pose& T_world_cam) noexcept;
+
+  ReconstructorConfig cfg_;
+  FramePyramid frame_;
+  TsdfVolume volume_;
+  ModelPyramid model_;
+  IcpWorkspace icp_ws_;
+  Pose T_last_ = Pose::Identity();
+  bool initialized_ = false;
+  int frames_fused_ = 0;
+};
+
+}  // namespace fm::recon

@@ -1,0 +1,197 @@
+#include "algo/surface/trim_to_observed.h"
+
+#include <algorithm>
+#include <numbers>
+#include <vector>
+
+#include "algo/mesh/mesh_checks.h"
+#include "algo/mesh/mesh_topology.h"
+#include "algo/surface/point_grid.h"
+
+namespace fm {
+namespace {
+
+using Mask = std::vector<std::uint8_t>;  // per face: 1 = kept (observed)
+
+// Per-vertex sample density (points per m^2), smoothed over mesh neighbours.
+std::vector<double> vertex_density(const TriMesh& mesh, const MeshTopology& topo, const PointGrid& grid,
+                                   const TrimParams& p) {
+  const double disk = std::numbers::pi * p.density_radius_m * p.density_radius_m;
+  std::vector<double> d(mesh.num_vertices()), tmp(mesh.num_vertices());
+  for (std::size_t v = 0; v < d.size(); ++v) d[v] = grid.count_within(mesh.vertices[v], p.density_radius_m) / disk;
+  for (std::int32_t it = 0; it < p.smoothing_iterations; ++it) {
+    for (std::size_t v = 0; v < d.size(); ++v) {
+      const auto nb = topo.vertex_neighbors(static_cast<VertexId>(v));
+      double s = d[v];
+      for (VertexId u : nb) s += d[ix(u)];
+      tmp[v] = s / static_cast<double>(nb.size() + 1);
+    }
+    d.swap(tmp);
+  }
+  return d;
+}
+
+// Median density at (up to 4096 evenly strided) samples.
+double median_sample_density(std::span<const Vec3> points, const PointGrid& grid, double radius_m) {
+  const std::size_t stride = std::max<std::size_t>(1, points.size() / 4096);
+  std::vector<double> c;
+  for (std::size_t i = 0; i < points.size(); i += stride) c.push_back(grid.count_within(points[i], radius_m));
+  std::nth_element(c.begin(), c.begin() + static_cast<std::ptrdiff_t>(c.size() / 2), c.end());
+  return c[c.size() / 2] / (std::numbers::pi * radius_m * radius_m);
+}
+
+FaceId other_face(const Edge& e, FaceId f) { return e.f0 == f ? e.f1 : e.f0; }
+
+// Components of the faces with mask == value (over shared edges); returns the label per face
+// (-1 elsewhere) and fills area per label.
+std::vector<std::int32_t> components(const TriMesh& mesh, const MeshTopology& topo, const Mask& mask,
+                                     std::uint8_t value, std::vector<double>& area) {
+  std::vector<std::int32_t> label(mesh.num_faces(), -1);
+  std::vector<FaceId> stack;
+  area.clear();
+  for (std::size_t seed = 0; seed < mesh.num_faces(); ++seed) {
+    if (mask[seed] != value || label[seed] >= 0) continue;
+    const auto id = static_cast<std::int32_t>(area.size());
+    area.push_back(0.0);
+    label[seed] = id;
+    stack.push_back(static_cast<FaceId>(seed));
+    while (!stack.empty()) {
+      const FaceId f = stack.back();
+      stack.pop_back();
+      area.back() += face_area(mesh, f);
+      for (EdgeId e : topo.face_edges(f)) {
+        const FaceId g = other_face(topo.edges()[ix(e)], f);
+        if (g >= 0 && mask[ix(g)] == value && label[ix(g)] < 0) {
+          label[ix(g)] = id;
+          stack.push_back(g);
+        }
+      }
+    }
+  }
+  return label;
+}
+
+std::int32_t largest(const std::vector<double>& area) {
+  std::int32_t best = -1;
+  for (std::size_t i = 0; i < area.size(); ++i) {
+    if (best < 0 || area[i] > area[ix(best)]) best = static_cast<std::int32_t>(i);
+  }
+  return best;
+}
+
+// Keeps only the largest component of faces with mask == value; the others get the other value.
+bool keep_largest(const TriMesh& mesh, const MeshTopology& topo, Mask& mask, std::uint8_t value) {
+  std::vector<double> area;
+  const auto label = components(mesh, topo, mask, value, area);
+  const std::int32_t best = largest(area);
+  bool changed = false;
+  for (std::size_t f = 0; f < mask.size(); ++f) {
+    if (label[f] >= 0 && label[f] != best) {
+      mask[f] = static_cast<std::uint8_t>(1 - value);
+      changed = true;
+    }
+  }
+  return changed;
+}
+
+// Fans of kept faces around v (union-find over the faces of v joined across edges at v).
+// Drops every fan but the one with most faces. Returns true if a face was dropped.
+bool split_pinched_vertex(const MeshTopology& topo, VertexId v, Mask& mask) {
+  const auto vf = topo.vertex_faces(v);
+  std::vector<std::int32_t> root(vf.size());
+  for (std::size_t i = 0; i < vf.size(); ++i) root[i] = static_cast<std::int32_t>(i);
+  const auto find = [&](std::int32_t i) {
+    while (root[ix(i)] != i) i = root[ix(i)];
+    return i;
+  };
+  for (std::size_t i = 0; i < vf.size(); ++i) {
+    if (mask[ix(vf[i])] == 0) continue;
+    for (EdgeId e : topo.face_edges(vf[i])) {
+      const Edge& edge = topo.edges()[ix(e)];
+      if (edge.v0 != v && edge.v1 != v) continue;
+      const FaceId g = other_face(edge, vf[i]);
+      if (g < 0 || mask[ix(g)] == 0) continue;
+      const auto j = static_cast<std::size_t>(std::lower_bound(vf.begin(), vf.end(), g) - vf.begin());
+      root[ix(find(static_cast<std::int32_t>(i)))] = find(static_cast<std::int32_t>(j));
+    }
+  }
+  std::vector<std::int32_t> size(vf.size(), 0);
+  std::int32_t fans = 0;
+  for (std::size_t i = 0; i < vf.size(); ++i) {
+    if (mask[ix(vf[i])] != 0 && size[ix(find(static_cast<std::int32_t>(i)))]++ == 0) ++fans;
+  }
+  if (fans <= 1) return false;
+  const auto best = static_cast<std::int32_t>(std::max_element(size.begin(), size.end()) - size.begin());
+  for (std::size_t i = 0; i < vf.size(); ++i) {
+    if (mask[ix(vf[i])] != 0 && find(static_cast<std::int32_t>(i)) != best) mask[ix(vf[i])] = 0;
+  }
+  return true;
+}
+
+bool split_pinched_vertices(const TriMesh& mesh, const MeshTopology& topo, Mask& mask) {
+  bool changed = false;
+  for (std::size_t v = 0; v < mesh.num_vertices(); ++v) {
+    changed |= split_pinched_vertex(topo, static_cast<VertexId>(v), mask);
+  }
+  return changed;
+}
+
+TriMesh extract(const TriMesh& mesh, const Mask& mask) {
+  std::vector<VertexId> remap(mesh.num_vertices(), -1);
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    if (mask[f] == 0) continue;
+    for (VertexId v : mesh.faces[f]) remap[ix(v)] = 0;
+  }
+  TriMesh out;
+  for (std::size_t v = 0; v < remap.size(); ++v) {
+    if (remap[v] < 0) continue;
+    remap[v] = static_cast<VertexId>(out.vertices.size());
+    out.vertices.push_back(mesh.vertices[v]);
+  }
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    if (mask[f] == 0) continue;
+    const Face& t = mesh.faces[f];
+    out.faces.push_back(Face{remap[ix(t[0])], remap[ix(t[1])], remap[ix(t[2])]});
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params) {
+  if (closed.num_faces() == 0 || points.empty()) return make_error(ErrorCode::kInvalidArgument, "trim: empty mesh or points");
+  if (!(params.density_radius_m > 0.0) || !(params.min_density_ratio > 0.0) || params.max_cleanup_rounds < 1) {
+    return make_error(ErrorCode::kInvalidArgument, "trim: bad parameters");
+  }
+  if (Status s = validate_mesh_indices(closed); !s.ok()) return std::move(s).error();
+  const MeshTopology topo(closed);
+  PointGrid grid;
+  grid.build(points, params.density_radius_m);
+  const std::vector<double> density = vertex_density(closed, topo, grid, params);
+  const double threshold = params.min_density_ratio * median_sample_density(points, grid, params.density_radius_m);
+  Mask mask(closed.num_faces(), 0);
+  bool any = false;
+  for (std::size_t f = 0; f < closed.num_faces(); ++f) {
+    const Face& t = closed.faces[f];
+    const double d = (density[ix(t[0])] + density[ix(t[1])] + density[ix(t[2])]) / 3.0;
+    mask[f] = d >= threshold ? 1 : 0;
+    any |= mask[f] != 0;
+  }
+  if (!any) return make_error(ErrorCode::kNotFound, "trim: no face has enough samples nearby");
+  bool converged = false;
+  for (std::int32_t round = 0; round < params.max_cleanup_rounds && !converged; ++round) {
+    keep_largest(closed, topo, mask, 1);         // islands go
+    keep_largest(closed, topo, mask, 0);         // inner holes are filled
+    converged = !split_pinched_vertices(closed, topo, mask);
+  }
+  if (!converged) return make_error(ErrorCode::kNumerical, "trim: clean-up did not converge");
+  TriMesh out = extract(closed, mask);
+  const MeshTopology out_topo(out);
+  const MeshReport report = check_mesh(out, out_topo);
+  if (!report.is_clean_face_mesh()) {
+    return make_error(ErrorCode::kNumerical, "trim: result is not a clean face mesh: " + report.summary());
+  }
+  return out;
+}
+
+}  // namespace fm

@@ -1,0 +1,39 @@
+// Trimming a closed Poisson surface to the region the sensor observed (the face and neck),
+// as the paper needs it: a manifold mesh with exactly one boundary loop, no holes, no duplicates,
+// one connected component. Poisson closes the surface everywhere (the back of the head that was
+// never seen); those parts have no samples nearby and are cut away.
+//
+// Method: per output vertex the sample density = #input points within density_radius_m / (pi r^2),
+// smoothed over the mesh neighbours; a face is observed when the mean density of its corners is at
+// least min_density_ratio x the median density at the samples themselves. Clean-up, repeated until
+// nothing changes: keep the largest observed component (islands go), re-add every unobserved
+// region except the largest one (inner holes are filled with the Poisson surface itself, which is
+// the best available guess there), and split pinched vertices (two fans) by dropping all fans but
+// the largest. On a genus-0 surface this leaves exactly one boundary loop.
+#pragma once
+
+#include <cstdint>
+#include <span>
+
+#include "algo/core/result.h"
+#include "algo/mesh/tri_mesh.h"
+
+namespace fm {
+
+struct TrimParams {
+  double density_radius_m = 0.005;   // neighbour-count radius (a few sample spacings, >= 1 grid cell)
+  double min_density_ratio = 0.3;    // observed: density >= ratio * median sample density
+  std::int32_t smoothing_iterations = 2;  // neighbour averaging of the vertex density
+  std::int32_t max_cleanup_rounds = 16;
+};
+
+// `closed`: the Poisson output (manifold, consistently oriented; closed or open at the grid
+// boundary). `points`: the samples that produced it (same frame, metres). Returns the trimmed mesh
+// (vertices renumbered in ascending original order, faces in ascending original order).
+// Errors: kInvalidArgument (empty input, bad params), kNotFound (no observed face),
+// kNumerical (the clean-up did not converge or the result is not a clean face mesh; the message
+// carries the check_mesh summary). Allocates (topology, density, output). Cost O((V + F) log F +
+// V * neighbours within the radius). Deterministic. Thread-safe (no shared state).
+Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params);
+
+}  // namespace fm

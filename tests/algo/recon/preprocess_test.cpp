@@ -1,0 +1,112 @@
+#include "algo/recon/preprocess.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "algo/recon/head_roi.h"
+#include "recon_scenes.h"
+
+namespace fm::recon {
+namespace {
+
+double sd_of_centre(std::span<const float> z, int width, int height) {
+  double s = 0, s2 = 0;
+  int n = 0;
+  for (int v = height / 2 - 50; v < height / 2 + 50; ++v) {
+    for (int u = width / 2 - 50; u < width / 2 + 50; ++u) {
+      const double d = z[static_cast<std::size_t>(v * width + u)];
+      if (d <= 0) continue;
+      s += d;
+      s2 += d * d;
+      ++n;
+    }
+  }
+  const double m = s / n;
+  return std::sqrt(s2 / n - m * m);
+}
+
+TEST(Preprocess, ConvertsRawToMetresAndDropsNoData) {
+  const Intrinsics intr;
+  FramePyramid fp(intr, PreprocessParams{});
+  std::vector<std::uint16_t> raw = test::plane_raw(intr, 0.8);
+  raw[static_cast<std::size_t>(240 * 640 + 320)] = kKinectNoData;
+  fp.load_raw(raw);
+  EXPECT_EQ(fp.depth_m()[static_cast<std::size_t>(240 * 640 + 320)], 0.0f);
+  EXPECT_NEAR(fp.depth_m()[static_cast<std::size_t>(100 * 640 + 100)], 0.8, kinect_depth_step(0.8) / 2);
+  EXPECT_EQ(fp.depth_m()[0], 0.0f);  // the image border has no full neighbourhood
+}
+
+TEST(Preprocess, RemovesFlyingPixelsBetweenTwoSurfaces) {
+  const Intrinsics intr;
+  FramePyramid fp(intr, PreprocessParams{});
+  std::vector<std::uint16_t> raw = test::plane_raw(intr, 1.5);
+  const auto near_raw = static_cast<std::uint16_t>(std::lround(kinect_metres_to_raw(0.8)));
+  const auto mid_raw = static_cast<std::uint16_t>(std::lround(kinect_metres_to_raw(1.1)));
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 320; ++u) raw[static_cast<std::size_t>(v * 640 + u)] = near_raw;
+    raw[static_cast<std::size_t>(v * 640 + 320)] = mid_raw;  // a column of flying pixels
+  }
+  fp.load_raw(raw);
+  for (int v = 1; v < 479; ++v) {
+    EXPECT_EQ(fp.depth_m()[static_cast<std::size_t>(v * 640 + 320)], 0.0f);
+    EXPECT_GT(fp.depth_m()[static_cast<std::size_t>(v * 640 + 300)], 0.0f);
+    EXPECT_GT(fp.depth_m()[static_cast<std::size_t>(v * 640 + 340)], 0.0f);
+  }
+}
+
+TEST(Preprocess, BilateralFilterReducesNoiseOnAPlane) {
+  sim::KinectParams kp;
+  sim::KinectSimulator sim(kp);
+  const std::vector<Vec3> v{Vec3(-2, -2, 0.8), Vec3(2, -2, 0.8), Vec3(2, 2, 0.8), Vec3(-2, 2, 0.8)};
+  const std::vector<Face> f{Face{0, 3, 2}, Face{0, 2, 1}};
+  const sim::SceneMesh scene{v, f};
+  std::vector<std::uint16_t> raw(640 * 480);
+  sim.render(std::span<const sim::SceneMesh>(&scene, 1), 7, raw);
+  FramePyramid fp(kp.intrinsics, PreprocessParams{});
+  fp.load_raw(raw);
+  fp.build_levels();
+  const double before = sd_of_centre(fp.depth_m(), 640, 480), after = sd_of_centre(fp.filtered_m(0), 640, 480);
+  std::printf("plane at 0.8 m: sd %.2f mm raw, %.2f mm filtered\n", before * 1e3, after * 1e3);
+  EXPECT_LT(after, 0.4 * before);
+}
+
+TEST(Preprocess, PyramidVerticesAndNormalsOfAPlane) {
+  const Intrinsics intr;
+  FramePyramid fp(intr, PreprocessParams{});
+  fp.load_raw(test::plane_raw(intr, 0.8));
+  fp.build_levels();
+  const float z = fp.depth_m()[static_cast<std::size_t>(240 * 640 + 320)];
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    const PointNormalMap& m = fp.map(l);
+    EXPECT_EQ(m.width, 640 >> l);
+    EXPECT_EQ(m.height, 480 >> l);
+    const std::size_t i = m.index(m.width / 4, m.height / 3);
+    ASSERT_TRUE(is_valid(m.normals[i]));
+    EXPECT_NEAR(m.vertices[i].z(), z, 1e-5);
+    EXPECT_NEAR(m.normals[i].z(), -1.0f, 1e-5);
+    // The level's intrinsics backproject the block centre: x matches level 0 at the same spot.
+    const LevelIntrinsics& li = fp.intrinsics(l);
+    EXPECT_NEAR(m.vertices[i].x(), (static_cast<float>(m.width / 4) - li.cx) * z / li.fx, 1e-6);
+  }
+}
+
+TEST(HeadRoi, FindsTheHeadAndDropsTheWall) {
+  const test::Session s = test::render_session(sim::AcquisitionParams{.frames = 1}, sim::NoiseModel::kKinect1);
+  FramePyramid fp(Intrinsics{}, PreprocessParams{});
+  fp.load_raw(s.frames[0]);
+  const HeadRoi roi = find_head_roi(fp.depth_m(), fp.intrinsics(0), HeadRoiParams{});
+  ASSERT_TRUE(roi.found);
+  const Eigen::Vector3d head_centre = s.T_cam_head[0] * Vec3(0, 0, 0);
+  std::printf("ROI centre %.3f %.3f %.3f, head origin %.3f %.3f %.3f (camera frame)\n", roi.centre_cam.x(),
+              roi.centre_cam.y(), roi.centre_cam.z(), head_centre.x(), head_centre.y(), head_centre.z());
+  EXPECT_LT((roi.centre_cam.cast<double>() - head_centre).norm(), 0.05);
+  const int kept = fp.mask_outside_sphere(roi.centre_cam, roi.radius_m);
+  EXPECT_GT(kept, 10000);
+  int far = 0;
+  for (const float z : fp.depth_m()) far += z >= 1.2f ? 1 : 0;
+  EXPECT_EQ(far, 0);  // the wall (1.55 m) is gone
+}
+
+}  // namespace
+}  // namespace fm::recon

@@ -1,0 +1,105 @@
+#include "algo/surface/trim_to_observed.h"
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "algo/mesh/mesh_checks.h"
+#include "algo/mesh/mesh_topology.h"
+#include "algo/surface/poisson_reconstructor.h"
+#include "algo/surface/triangle_grid.h"
+#include "sim/head_generator.h"
+#include "tests/algo/surface/surface_test_util.h"
+
+namespace fm {
+namespace {
+
+struct FrontScan {
+  sim::GeneratedHead head;
+  std::vector<Vec3> pts, nrm;
+};
+
+const FrontScan& front_scan() {
+  static const FrontScan scan = [] {
+    FrontScan s;
+    s.head = sim::generate_head(sim::HeadParams{});
+    test::front_samples(s.head.mesh, 0.2, s.head.landmarks.chin.y() - 0.08, 0.001, 7u, s.pts, s.nrm);
+    return s;
+  }();
+  return scan;
+}
+
+// Front half of a generated head with 1 mm noise along the normals -> Poisson (96^3, about 4 mm
+// cells) -> trim. Tolerance of the face-region mean distance: the noise averages out over the
+// ~100 samples per cell footprint (1 mm / 10), so what remains is the Poisson smoothing bias on
+// the curved features (nose, lips), of order h^2 / (8 rho) with rho ~ 1 cm: ~0.2 mm, plus the
+// piecewise-linear extraction; 0.5 mm is the bound.
+TEST(TrimToObserved, FrontOfHeadGivesCleanFaceMesh) {
+  const FrontScan& s = front_scan();
+  PoissonConfig cfg;
+  cfg.max_resolution = 96;
+  cfg.cg_iterations = 30;
+  cfg.max_points = s.pts.size();
+  PoissonReconstructor rec(cfg);
+  TriMesh closed;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, closed);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  TrimParams tp;
+  tp.density_radius_m = 2.0 * st->cell_m;
+  auto trimmed = trim_to_observed(closed, s.pts, tp);
+  ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
+  const MeshTopology topo(*trimmed);
+  const MeshReport rep = check_mesh(*trimmed, topo);
+  EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
+
+  const TriangleGrid truth(s.head.mesh);
+  const Vec3 nose = s.head.landmarks.nose_tip;
+  double sum = 0.0;
+  int n = 0;
+  const std::size_t stride = std::max<std::size_t>(1, trimmed->num_vertices() / 2000);
+  for (std::size_t i = 0; i < trimmed->num_vertices(); i += stride) {
+    const Vec3& v = trimmed->vertices[i];
+    if ((v - nose).norm() > 0.07) continue;
+    ClosestPoint cp;
+    ASSERT_TRUE(truth.closest_point(v, 0.05, cp));
+    sum += cp.distance;
+    ++n;
+  }
+  ASSERT_GT(n, 100);
+  std::printf("%zu samples, h %.2f mm, closed %zu V, trimmed %zu V, face mean %.3f mm (%d vertices)\n", s.pts.size(),
+              st->cell_m * 1e3, closed.num_vertices(), trimmed->num_vertices(), sum / n * 1e3, n);
+  EXPECT_LT(sum / n, 0.5e-3);
+}
+
+TEST(TrimToObserved, ClosedSphereWithoutSamplesIsAnError) {
+  TriMesh closed;
+  closed.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+  closed.faces = {Face{0, 2, 1}, Face{0, 1, 3}, Face{0, 3, 2}, Face{1, 2, 3}};
+  const std::vector<Vec3> far{Vec3(10, 10, 10)};
+  auto r = trim_to_observed(closed, far, TrimParams{});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kNotFound);
+}
+
+TEST(PoissonReconstructor, DeterministicBitForBit) {
+  const FrontScan& s = front_scan();
+  PoissonConfig cfg;
+  cfg.max_resolution = 48;
+  cfg.max_points = s.pts.size();
+  PoissonReconstructor rec1(cfg), rec2(cfg);
+  TriMesh m1, m2, m3;
+  ASSERT_TRUE(rec1.reconstruct(s.pts, s.nrm, {}, m1).ok());
+  ASSERT_TRUE(rec2.reconstruct(s.pts, s.nrm, {}, m2).ok());
+  ASSERT_TRUE(rec1.reconstruct(s.pts, s.nrm, {}, m3).ok());  // reuse of the same buffers
+  ASSERT_EQ(m1.num_vertices(), m2.num_vertices());
+  ASSERT_EQ(m1.num_vertices(), m3.num_vertices());
+  ASSERT_EQ(m1.faces, m2.faces);
+  ASSERT_EQ(m1.faces, m3.faces);
+  for (std::size_t i = 0; i < m1.num_vertices(); ++i) {
+    ASSERT_EQ(m1.vertices[i], m2.vertices[i]);
+    ASSERT_EQ(m1.vertices[i], m3.vertices[i]);
+  }
+}
+
+}  // namespace
+}  // namespace fm
