@@ -20,5 +20,7 @@ void add_demo_command(CLI::App& app, Runner& chosen);
 void add_study_command(CLI::App& app, Runner& chosen);
 void add_simulate_command(CLI::App& app, Runner& chosen);
 void add_head_command(CLI::App& app, Runner& chosen);
+void add_reconstruct_command(CLI::App& app, Runner& chosen);
+void add_compare_command(CLI::App& app, Runner& chosen);
 
 }  // namespace fm::tools

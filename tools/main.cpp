@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
     fm::tools::add_study_command(app, chosen);
     fm::tools::add_simulate_command(app, chosen);
     fm::tools::add_head_command(app, chosen);
+    fm::tools::add_reconstruct_command(app, chosen);
+    fm::tools::add_compare_command(app, chosen);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

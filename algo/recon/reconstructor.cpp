@@ -16,40 +16,54 @@ void Reconstructor::reset() noexcept {
   frames_fused_ = 0;
 }
 
-void Reconstructor::fuse_and_predict(const Pose& T_world_cam) noexcept {
+namespace {
+void notify(StageObserver* observer, Stage stage) noexcept {
+  if (observer != nullptr) observer->stage_done(stage);
+}
+}  // namespace
+
+void Reconstructor::fuse_and_predict(const Pose& T_world_cam, StageObserver* observer) noexcept {
   volume_.integrate(frame_.depth_m(), frame_.intrinsics(0), T_world_cam);
   ++frames_fused_;
+  notify(observer, Stage::kIntegrate);
   raycast(volume_, T_world_cam, cfg_.raycast, model_);
+  notify(observer, Stage::kRaycast);
 }
 
-FrameResult Reconstructor::process_frame(std::span<const std::uint16_t> raw) noexcept {
+FrameResult Reconstructor::process_frame(std::span<const std::uint16_t> raw, StageObserver* observer) noexcept {
   FrameResult res;
   res.T_world_cam = T_last_;
   frame_.load_raw(raw);
   const HeadRoi roi = find_head_roi(frame_.depth_m(), frame_.intrinsics(0), cfg_.roi);
-  if (!roi.found) return res;
+  if (!roi.found) {
+    notify(observer, Stage::kPreprocess);
+    return res;
+  }
   res.head_found = true;
   res.roi_pixels = frame_.mask_outside_sphere(roi.centre_cam, roi.radius_m);
   frame_.build_levels();
   (void)frame_.drop_points_below(roi.centre_cam.y() + cfg_.roi.track_below_centre_m);
+  notify(observer, Stage::kPreprocess);
   if (!initialized_) {
     volume_.place(roi.centre_cam);  // world = this camera frame
     initialized_ = true;
-    fuse_and_predict(T_last_);
+    fuse_and_predict(T_last_, observer);
     res.fused = true;
     res.quality = TrackQuality::kGood;
     return res;
   }
   res.icp = icp_track(cfg_.icp, model_, frame_, T_last_, volume_.centre(), icp_ws_);
+  notify(observer, Stage::kTrack);
   res.quality = res.icp.quality;
   if (res.quality == TrackQuality::kLost) return res;
   T_last_ = res.icp.T_world_cam;
   res.T_world_cam = T_last_;
   if (res.quality == TrackQuality::kGood || cfg_.fuse_poor) {
-    fuse_and_predict(T_last_);
+    fuse_and_predict(T_last_, observer);
     res.fused = true;
   } else {
     raycast(volume_, T_last_, cfg_.raycast, model_);
+    notify(observer, Stage::kRaycast);
   }
   return res;
 }

@@ -56,6 +56,16 @@ struct FrameResult {
   int roi_pixels = 0;                   // level-0 pixels kept by the ROI
 };
 
+// Stages of one frame, for callers that time them (algo reads no clock, STYLE G4).
+enum class Stage : std::uint8_t { kPreprocess, kTrack, kIntegrate, kRaycast };
+
+// Called when a stage of process_frame() ends; the caller reads its own clock there.
+class StageObserver {
+ public:
+  virtual ~StageObserver() = default;
+  virtual void stage_done(Stage stage) noexcept = 0;
+};
+
 class Reconstructor {
  public:
   explicit Reconstructor(const ReconstructorConfig& cfg);
@@ -65,7 +75,8 @@ class Reconstructor {
   // are tracked from the last accepted pose against the model raycast from that pose; lost
   // frames are not fused and leave the pose and model as they were, so a later frame can
   // recover. Pre: raw.size() == width*height (else FM_ASSERT). Allocates nothing.
-  FrameResult process_frame(std::span<const std::uint16_t> raw) noexcept;
+  // `observer` (optional) hears the end of each stage that ran.
+  FrameResult process_frame(std::span<const std::uint16_t> raw, StageObserver* observer = nullptr) noexcept;
 
   // Oriented points on the zero level set, head frame (see above), metres; clears and refills
   // both vectors (capacity reused). Empty before the first fused frame.
@@ -84,7 +95,7 @@ class Reconstructor {
   const ReconstructorConfig& config() const noexcept { return cfg_; }
 
  private:
-  void fuse_and_predict(const Pose& T_world_cam) noexcept;
+  void fuse_and_predict(const Pose& T_world_cam, StageObserver* observer) noexcept;
 
   ReconstructorConfig cfg_;
   FramePyramid frame_;
