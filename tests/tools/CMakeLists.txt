@@ -9,3 +9,6 @@ set_tests_properties(cli.study PROPERTIES LABELS tools)
 add_test(NAME cli.simulate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_simulate_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.simulate PROPERTIES LABELS tools)
+add_test(NAME cli.reconstruct COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_reconstruct_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.reconstruct PROPERTIES LABELS tools)
