@@ -1,64 +1,117 @@
-// facemorph demo [--out DIR]: the main job on a built-in default. Until the sensor pipeline
-// exists, it generates the procedural head, writes it and its landmarks as files, reads them
-// back and measures them, i.e. exactly what `facemorph features` does on a user's files.
+// facemorph demo [--out DIR] [--frames N] [--json]: the main job on a built-in default, no
+// hardware: a generated head is recorded by the simulated Kinect v1 turning left and right,
+// the recording is reconstructed into a face mesh, and the four measurements are taken on it
+// and on the true head. Until automatic labelling exists (issue 7) the landmarks of the
+// reconstruction are the true ones carried over by the rigid alignment, and the demo says so.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
 
-#include "sim/simple_head.h"
+#include "algo/features/face_measurements.h"
+#include "algo/surface/compare_surfaces.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
 #include "tools/commands.h"
+#include "tools/head_options.h"
 #include "tools/measurement_report.h"
+#include "tools/pipeline_steps.h"
 
 namespace fm::tools {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct DemoOptions {
   std::string out_dir = "demo-out";
+  int frames = 150;
   bool json = false;
 };
 
-int run_demo(const DemoOptions& o) {
+int fail(const std::string& what, int status) {
+  std::fprintf(stderr, "facemorph demo: %s\n", what.c_str());
+  return status;
+}
+
+// Only a recording this command wrote (a simulated sidecar) is replaced.
+Status clear_previous_recording(const fs::path& dir) {
   std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "facemorph demo: cannot create %s: %s\n", o.out_dir.c_str(), ec.message().c_str());
-    return kExitBadInput;
+  if (!fs::exists(dir, ec)) return {};
+  if (!fs::exists(dir / "facemorph.json", ec)) {
+    return make_error(ErrorCode::kInvalidArgument, dir.string() + " exists and is not a facemorph recording: not touching it");
   }
-  const sim::SimpleHead head = sim::make_simple_head();
-  const std::filesystem::path mesh_path = std::filesystem::path(o.out_dir) / "head.ply";
-  const std::filesystem::path lm_path = std::filesystem::path(o.out_dir) / "landmarks.json";
-  if (auto s = write_ply(mesh_path, head.mesh); !s) {
-    std::fprintf(stderr, "facemorph demo: %s\n", s.error().message.c_str());
-    return kExitBadInput;
-  }
-  if (auto s = write_landmarks_json(lm_path, head.landmarks); !s) {
-    std::fprintf(stderr, "facemorph demo: %s\n", s.error().message.c_str());
-    return kExitBadInput;
-  }
-  auto mesh = read_ply(mesh_path);
-  auto lm = read_landmarks_json(lm_path);
-  if (!mesh || !lm) {
-    std::fprintf(stderr, "facemorph demo: %s\n", (!mesh ? mesh.error() : lm.error()).message.c_str());
-    return kExitInternal;
-  }
-  FaceMeasurer measurer(*mesh);
+  fs::remove_all(dir, ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot remove " + dir.string() + ": " + ec.message());
+  return {};
+}
+
+FaceLandmarks carry_over(const FaceLandmarks& lm, const SurfaceComparison& c) {
+  // compare_surfaces: x_ref = R x_a + t, so x_a = R^T (x_ref - t).
+  auto back = [&](const Vec3& x) -> Vec3 { return c.R_ref_a.transpose() * (x - c.t_ref_a); };
+  return {back(lm.left_eye), back(lm.right_eye), back(lm.nose_tip), back(lm.chin)};
+}
+
+void print_row(const char* name, double truth, double recon, const char* unit) {
+  std::printf("  %-9s %10.2f %10.2f %+8.2f %%   %s\n", name, truth, recon, 100.0 * (recon / truth - 1.0), unit);
+}
+
+int run_demo(const DemoOptions& o) {
+  const fs::path out(o.out_dir);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) return fail("cannot create " + out.string() + ": " + ec.message(), kExitBadInput);
+  HeadChoice choice;
+  choice.subject_seed = 1;
+  choice.fat = 0.5;
+  auto head = load_head(choice);
+  if (!head) return fail(head.error().message, kExitInternal);
+  if (auto s = write_ply(out / "head.ply", head->mesh); !s) return fail(s.error().message, kExitBadInput);
+  if (auto s = write_landmarks_json(out / "landmarks.json", head->landmarks); !s) return fail(s.error().message, kExitBadInput);
+  if (auto s = clear_previous_recording(out / "recording"); !s) return fail(s.error().message, kExitBadInput);
+  SimulationSpec spec;
+  spec.acq.frames = o.frames;
+  spec.preview_png = (out / "frame0.png").string();
+  auto frames = write_simulated_recording(*head, spec, out / "recording");
+  if (!frames) return fail(frames.error().message, kExitInternal);
+  auto run = reconstruct_recording(out / "recording");
+  if (!run) return fail(run.error().message, kExitInternal);
+  if (auto s = write_ply(out / "reconstruction.ply", run->mesh); !s) return fail(s.error().message, kExitBadInput);
+  const double d_eye = (head->landmarks.left_eye - head->landmarks.right_eye).norm();
+  auto cmp = compare_surfaces(run->mesh, head->mesh, head->landmarks.nose_tip, 1.7 * d_eye);
+  if (!cmp) return fail(cmp.error().message, kExitInternal);
   MeasurementParams p;
-  auto m = measurer.measure(*lm, p);
-  if (!m) {
-    std::fprintf(stderr, "facemorph demo: %s\n", m.error().message.c_str());
-    return kExitInternal;
-  }
+  FaceMeasurer true_measurer(head->mesh);
+  auto truth = true_measurer.measure(head->landmarks, p);
+  if (!truth) return fail("true head: " + truth.error().message, kExitInternal);
+  FaceMeasurer recon_measurer(run->mesh);
+  auto measured = recon_measurer.measure(carry_over(head->landmarks, *cmp), p);
+  if (!measured) return fail("reconstruction: " + measured.error().message, exit_status_for(measured.error()));
   if (o.json) {
-    std::printf("%s\n", measurements_to_json(*m, p).dump(2).c_str());
+    nlohmann::ordered_json j;
+    j["head"] = head->description;
+    j["reconstruction"] = run->profile;
+    j["accuracy"] = {{"mean_mm", cmp->distance.mean * 1e3}, {"p95_mm", cmp->distance.p95 * 1e3},
+                     {"completeness", cmp->completeness}};
+    j["landmarks_source"] = "ground truth carried over by rigid alignment (automatic labelling: not yet)";
+    j["true_head"] = measurements_to_json(*truth, p);
+    j["reconstructed"] = measurements_to_json(*measured, p);
+    std::printf("%s\n", j.dump(2).c_str());
     return kExitOk;
   }
-  std::printf("facemorph demo: procedural head (%zu vertices, %zu faces) written to %s and %s\n",
-              mesh->num_vertices(), mesh->num_faces(), mesh_path.c_str(), lm_path.c_str());
-  std::printf("%s", measurements_to_text(*m).c_str());
-  std::printf("(the same as: facemorph features --mesh %s --landmarks %s)\n", mesh_path.c_str(), lm_path.c_str());
+  std::printf("facemorph demo: %s, simulated Kinect v1, %d frames turning +-40 deg at 0.8 m\n", head->description.c_str(), *frames);
+  std::printf("  reconstruction: %s; %.1f s, peak %.0f MB\n", run->summary.c_str(), run->profile["total_s"].get<double>(),
+              run->profile["peak_rss_mb"].get<double>());
+  std::printf("  surface error within 1.7 D_eye of the nose: mean %.2f mm, p95 %.2f mm, completeness %.1f %%\n",
+              cmp->distance.mean * 1e3, cmp->distance.p95 * 1e3, 100 * cmp->completeness);
+  std::printf("  landmarks: the true ones carried over by rigid alignment (automatic labelling is not built yet)\n\n");
+  std::printf("  %-9s %10s %10s %10s\n", "", "true head", "scan", "diff");
+  print_row("D_eye", truth->d_eye_m * 1e3, measured->d_eye_m * 1e3, "mm");
+  print_row("Morpho_E", truth->morpho_e_m * 1e3, measured->morpho_e_m * 1e3, "mm");
+  print_row("Morpho_G", truth->morpho_g_m * 1e3, measured->morpho_g_m * 1e3, "mm");
+  print_row("Annuli", truth->annuli_m2 * 1e6, measured->annuli_m2 * 1e6, "mm2");
+  print_row("AB", truth->ab.length_m * 1e3, measured->ab.length_m * 1e3, "mm");
+  std::printf("\n  files in %s: head.ply, landmarks.json, recording/ (fakenect), frame0.png, reconstruction.ply\n",
+              out.string().c_str());
   return kExitOk;
 }
 
@@ -66,8 +119,9 @@ int run_demo(const DemoOptions& o) {
 
 void add_demo_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<DemoOptions>();
-  CLI::App* sub = app.add_subcommand("demo", "measure a built-in procedural head (no hardware, no input files)");
-  sub->add_option("--out", o->out_dir, "directory for head.ply and landmarks.json")->capture_default_str();
+  CLI::App* sub = app.add_subcommand("demo", "simulated scan of a generated head: record, reconstruct, measure");
+  sub->add_option("--out", o->out_dir, "output directory")->capture_default_str();
+  sub->add_option("--frames", o->frames, "frames at 30 Hz")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_flag("--json", o->json, "print one JSON object");
   sub->callback([o, &chosen] { chosen = [o] { return run_demo(*o); }; });
 }

@@ -1,0 +1,199 @@
+#include "tools/pipeline_steps.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "algo/mesh/mesh_checks.h"
+#include "algo/recon/reconstructor.h"
+#include "algo/surface/poisson_reconstructor.h"
+#include "algo/surface/trim_to_observed.h"
+#include "drivers/depth/fakenect_recording.h"
+#include "sim/preview.h"
+#include "storage/files/atomic_write.h"
+#include "storage/files/landmarks_json.h"
+#include "storage/files/ply.h"
+#include "storage/files/png_image.h"
+
+namespace fm::tools {
+namespace {
+
+std::string poses_csv(const sim::Trajectory& tr) {
+  std::string out = "frame,timestamp,qw,qx,qy,qz,tx,ty,tz\n";
+  char line[256];
+  for (std::size_t i = 0; i < tr.time_s.size(); ++i) {
+    const Eigen::Isometry3d T = tr.T_cam_head(i);
+    const Eigen::Quaterniond q(T.rotation());
+    const Vec3 t = T.translation();
+    std::snprintf(line, sizeof line, "%zu,%.6f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i, tr.time_s[i], q.w(),
+                  q.x(), q.y(), q.z(), t.x(), t.y(), t.z());
+    out += line;
+  }
+  return out;
+}
+
+Status write_groundtruth(const std::filesystem::path& dir, const HeadModel& head, const sim::Trajectory& tr) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir / "groundtruth", ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot create " + (dir / "groundtruth").string() + ": " + ec.message());
+  if (auto s = write_ply(dir / "groundtruth/head.ply", head.mesh); !s) return s;
+  if (auto s = write_landmarks_json(dir / "groundtruth/landmarks.json", head.landmarks); !s) return s;
+  return write_file_atomic(dir / "groundtruth/poses.csv", poses_csv(tr));
+}
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Times the stages of each frame: the clock lives here, not in algo.
+class StageTimer final : public recon::StageObserver {
+ public:
+  explicit StageTimer(std::size_t frames) {
+    for (auto& v : ms_) v.reserve(frames);
+  }
+  void start() noexcept { last_ = Clock::now(); }
+  void stage_done(recon::Stage stage) noexcept override {
+    const auto now = Clock::now();
+    auto& v = ms_[static_cast<std::size_t>(stage)];
+    if (v.size() < v.capacity()) v.push_back(std::chrono::duration<double, std::milli>(now - last_).count());
+    last_ = now;
+  }
+  const std::vector<double>& samples(recon::Stage s) const { return ms_[static_cast<std::size_t>(s)]; }
+
+ private:
+  std::array<std::vector<double>, 4> ms_;
+  Clock::time_point last_;
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+double peak_rss_mb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_maxrss) / 1024.0;  // Linux reports KiB
+}
+
+}  // namespace
+
+Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpec& spec, const std::filesystem::path& dir) {
+  sim::KinectParams kinect;
+  kinect.noise = spec.noise == "none" ? sim::NoiseModel::kNone : sim::NoiseModel::kKinect1;
+  sim::AcquisitionParams acq = spec.acq;
+  acq.wall = spec.background == "wall";
+  sim::SessionRenderer renderer(head.mesh, head.landmarks, acq, kinect);
+  nlohmann::ordered_json extra;
+  extra["simulated"] = true;
+  extra["simulation"] = {{"head", head.description}, {"noise", spec.noise},   {"background", spec.background},
+                         {"seed", acq.seed},         {"frames", acq.frames}, {"yaw_deg", acq.yaw_deg},
+                         {"distance_m", acq.distance_m}};
+  extra["groundtruth"] = {{"head", "groundtruth/head.ply"},
+                          {"landmarks", "groundtruth/landmarks.json"},
+                          {"poses", "groundtruth/poses.csv"},
+                          {"poses_convention", "head-to-camera: p_cam = R(q) p_head + t; camera x right, y down, z forward"}};
+  RecordingSidecar sidecar;
+  sidecar.intrinsics = kinect.intrinsics;
+  sidecar.sidecar_json_extra = extra.dump();
+  auto writer = FakenectWriter::create(dir, sidecar);
+  if (!writer) return std::move(writer).error();
+  if (auto s = write_groundtruth(dir, head, renderer.trajectory()); !s) return std::move(s).error();
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) *
+                                 static_cast<std::size_t>(kinect.intrinsics.height));
+  for (int i = 0; i < renderer.num_frames(); ++i) {
+    renderer.render(i, raw);
+    const double t = renderer.trajectory().time_s[static_cast<std::size_t>(i)];
+    if (auto s = writer->write_depth(raw, t, static_cast<std::uint32_t>(i) * 2000000u); !s) return std::move(s).error();
+    if (i == 0 && !spec.preview_png.empty()) {
+      const auto img = sim::depth_preview(raw, 0.5, 2.5);
+      if (auto s = write_png(spec.preview_png, img, kinect.intrinsics.width, kinect.intrinsics.height, 1); !s) {
+        return std::move(s).error();
+      }
+    }
+  }
+  if (auto s = writer->finish(); !s) return std::move(s).error();
+  return renderer.num_frames();
+}
+
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir) {
+  const auto t_start = Clock::now();
+  auto src = ReplaySource::open(dir);
+  if (!src) return std::move(src).error();
+  recon::ReconstructorConfig cfg;
+  cfg.intrinsics = (*src)->info().intrinsics;
+  recon::Reconstructor rec(cfg);
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) *
+                                 static_cast<std::size_t>(cfg.intrinsics.height));
+  StageTimer timer((*src)->num_frames());
+  int total = 0, fused = 0, lost = 0, no_head = 0;
+  for (;;) {
+    auto meta = (*src)->read(raw);
+    if (!meta) return std::move(meta).error();
+    if (!meta->has_value()) break;
+    ++total;
+    timer.start();
+    const recon::FrameResult r = rec.process_frame(raw, &timer);
+    fused += r.fused;
+    no_head += !r.head_found;
+    lost += r.head_found && r.quality == recon::TrackQuality::kLost;
+  }
+  if (fused == 0) {
+    return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(total) + " frames");
+  }
+  std::vector<Vec3> points, normals;
+  rec.extract_points(points, normals);
+  if (points.size() < 1000) {
+    return make_error(ErrorCode::kNumerical, "too little surface was fused (" + std::to_string(points.size()) + " points)");
+  }
+  const auto t_poisson = Clock::now();
+  PoissonReconstructor poisson(PoissonConfig{});
+  TriMesh closed;
+  auto stats = poisson.reconstruct(points, normals, {}, closed);
+  if (!stats) return std::move(stats).error();
+  const double poisson_ms = ms_since(t_poisson);
+  const auto t_trim = Clock::now();
+  auto mesh = trim_to_observed(closed, points, TrimParams{});
+  if (!mesh) return std::move(mesh).error();
+  const double trim_ms = ms_since(t_trim);
+  const MeshReport report = check_mesh(*mesh, MeshTopology(*mesh));
+  ReconstructionRun run;
+  nlohmann::ordered_json& j = run.profile;
+  j["frames_total"] = total;
+  j["frames_fused"] = fused;
+  j["frames_lost"] = lost;
+  j["frames_without_head"] = no_head;
+  const std::array<std::pair<const char*, recon::Stage>, 4> stages{
+      {{"preprocess", recon::Stage::kPreprocess}, {"track", recon::Stage::kTrack},
+       {"integrate", recon::Stage::kIntegrate}, {"raycast", recon::Stage::kRaycast}}};
+  for (const auto& [name, stage] : stages) {
+    j[name] = {{"median_ms", percentile(timer.samples(stage), 0.5)}, {"p95_ms", percentile(timer.samples(stage), 0.95)}};
+  }
+  j["points"] = points.size();
+  j["poisson_ms"] = poisson_ms;
+  j["trim_ms"] = trim_ms;
+  j["mesh"] = {{"vertices", mesh->num_vertices()}, {"faces", mesh->num_faces()}, {"clean_face_mesh", report.is_clean_face_mesh()}};
+  j["total_s"] = ms_since(t_start) / 1e3;
+  j["peak_rss_mb"] = peak_rss_mb();
+  char line[256];
+  std::snprintf(line, sizeof line, "%d frames, %d fused, %d lost, %d without a head; %zu points -> %zu vertices (%s)",
+                total, fused, lost, no_head, points.size(), mesh->num_vertices(),
+                report.is_clean_face_mesh() ? "clean" : "NOT clean");
+  run.summary = line;
+  run.mesh = std::move(*mesh);
+  return run;
+}
+
+int reconstruction_exit_status(const Error& e) { return e.code == ErrorCode::kNumerical ? 3 : 2; }
+
+}  // namespace fm::tools

@@ -1,0 +1,41 @@
+// The steps the CLI commands share: write a simulated recording, reconstruct a recording.
+// `simulate`, `reconstruct` and `demo` are thin wrappers around these.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "algo/core/result.h"
+#include "algo/mesh/tri_mesh.h"
+#include "sim/acquisition.h"
+#include "tools/head_options.h"
+
+namespace fm::tools {
+
+struct SimulationSpec {
+  sim::AcquisitionParams acq;
+  std::string noise = "kinect1";     // kinect1 | none
+  std::string background = "wall";   // wall | none
+  std::string preview_png;           // first depth frame as PNG, if set
+};
+
+// Writes the fakenect recording of `head` under `dir` (which must not hold one), with its
+// sidecar and ground truth. Returns the number of frames written.
+Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpec& spec, const std::filesystem::path& dir);
+
+struct ReconstructionRun {
+  TriMesh mesh;                    // trimmed, head frame, metres
+  nlohmann::ordered_json profile;  // frames, per-stage median/p95 ms, poisson_ms, total_s, peak_rss_mb
+  std::string summary;             // one line for the user
+};
+
+// Replays `dir` through the reconstruction. Errors: the recording's own (kParse, kNotFound, ...),
+// kNumerical when nothing usable was fused or the mesh cannot be made clean.
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir);
+
+// Exit status for reconstruction errors: 3 when the recording is valid but holds no usable head.
+int reconstruction_exit_status(const Error& e);
+
+}  // namespace fm::tools
