@@ -21,7 +21,8 @@ check() {  # check NAME EXPECTED_STATUS ARGS... ; stderr must be exactly one lin
   echo "ok   $name${lines:+ }$( [ "$want" -ne 0 ] && cat "$work/err")"; pass=$((pass+1))
 }
 
-check demo 0 demo --out "$work/demo"
+mkdir -p "$work/demo"
+check head 0 head --subject-seed 1 --fat 0.5 --out "$work/demo/head.ply" --landmarks-out "$work/demo/landmarks.json"
 mesh="$work/demo/head.ply" lm="$work/demo/landmarks.json"
 check features 0 features --mesh "$mesh" --landmarks "$lm"
 check features-json 0 features --mesh "$mesh" --landmarks "$lm" --json
