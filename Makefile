@@ -36,8 +36,10 @@ build: deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
 	cmake --build $(BUILD_DIR) -j$(JOBS)
 
+# Sanitizers on optimised code (-O2 -g): the suites build 1 mm meshes and whole heads, which an
+# -O0 build runs 5-10x slower; ASan and UBSan find the same faults at -O2.
 build-asan: deps
-	cmake -S . -B $(ASAN_DIR) -DCMAKE_BUILD_TYPE=Debug -DFM_SANITIZE=ON -DFM_BUILD_BENCHMARKS=OFF $(CMAKE_ARGS)
+	cmake -S . -B $(ASAN_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFM_SANITIZE=ON -DFM_BUILD_BENCHMARKS=OFF $(CMAKE_ARGS)
 	cmake --build $(ASAN_DIR) -j$(JOBS)
 
 demo: build
@@ -69,7 +71,7 @@ cross-test: cross-build
 	if [ -n "$$excluded" ]; then \
 	  echo "cross-test: not run under qemu (label no-qemu):"; echo "$$excluded"; \
 	  echo "cross-test: reasons (NO_QEMU in tests/):"; \
-	  cd $(CURDIR) && grep -rn --include=CMakeLists.txt 'NO_QEMU "' tests | sed 's/^/  /'; \
+	  cd $(CURDIR) && grep -rnE --include=CMakeLists.txt '^[^#]*NO_QEMU "' tests | sed 's/^/  /'; \
 	else echo "cross-test: no test is labelled no-qemu; running all under qemu"; fi
 	cd $(CROSS_DIR) && ctest --output-on-failure --no-tests=error -j$(JOBS) -LE no-qemu
 

@@ -71,14 +71,22 @@ struct Study {
 
 Result<Eigen::VectorXd> column(const CsvTable& t, const std::string& name) { return t.numeric_column(name); }
 
+constexpr const char* kDefaultModel = "face =~ morpho_e + morpho_g + annuli + ab";
+
 int run_study(const StudyOptions& o) {
   auto table = read_csv_table(o.csv_path);
   if (!table) return fail(table.error().message, kExitBadInput);
   const CsvTable& t = *table;
 
   std::optional<CfaModel> model;
-  if (!o.model.empty()) {
-    auto m = parse_cfa_syntax(o.model);
+  std::string model_text = o.model;
+  // The paper's single-factor "Face Morphology" model is the default when its four columns exist.
+  if (model_text.empty() && t.column_index("morpho_e") >= 0 && t.column_index("morpho_g") >= 0 &&
+      t.column_index("annuli") >= 0 && t.column_index("ab") >= 0) {
+    model_text = kDefaultModel;
+  }
+  if (!model_text.empty()) {
+    auto m = parse_cfa_syntax(model_text);
     if (!m) return fail(m.error().message, kExitBadInput);
     model = std::move(*m);
   }
@@ -281,7 +289,8 @@ void add_study_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<StudyOptions>();
   CLI::App* sub = app.add_subcommand("study", "statistics of a study table: normality, correlations, ICC, CFA");
   sub->add_option("--csv", o->csv_path, "table with a header row, comma separated; empty or NA = missing")->required();
-  sub->add_option("--model", o->model, "lavaan measurement model, e.g. \"face =~ morpho_e + morpho_g + annuli + ab\"");
+  sub->add_option("--model", o->model,
+                  "lavaan measurement model (default, when the CSV has the four columns: \"face =~ morpho_e + morpho_g + annuli + ab\")");
   sub->add_option("--features", o->features, "measurement columns (default: the model's, or all but the outcomes)")
       ->delimiter(',');
   sub->add_option("--outcomes", o->outcomes, "outcome columns (default: weight,bmi,waist,hip,neck,fat_mass if present)")
