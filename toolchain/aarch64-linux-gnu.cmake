@@ -42,7 +42,7 @@ set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 
-# pkg-config (if the project ever uses pkg_check_modules, e.g. for libusb): the arm64 .pc files.
+# pkg-config (pkg_check_modules, e.g. libfreenect in deps.cmake): the arm64 .pc files only.
 set(ENV{PKG_CONFIG_LIBDIR} "/usr/lib/${FM_CROSS_TRIPLE}/pkgconfig:/usr/share/pkgconfig")
 unset(ENV{PKG_CONFIG_PATH})
 
