@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
 #include "storage/files/png_image.h"
+#include "tools/csv_table.h"
 
 namespace fm::tools {
 namespace {
@@ -56,8 +58,21 @@ class StageTimer final : public recon::StageObserver {
  public:
   explicit StageTimer(std::size_t frames) {
     for (auto& v : ms_) v.reserve(frames);
+    totals_.reserve(frames);
   }
-  void start() noexcept { last_ = Clock::now(); }
+  // Starts a frame (and closes the previous one).
+  void start() noexcept {
+    finish();
+    frame_start_ = last_ = Clock::now();
+    in_frame_ = true;
+  }
+  // Closes the current frame: its total is the time from start() to its last stage.
+  void finish() noexcept {
+    if (in_frame_ && totals_.size() < totals_.capacity()) {
+      totals_.push_back(std::chrono::duration<double, std::milli>(last_ - frame_start_).count());
+    }
+    in_frame_ = false;
+  }
   void stage_done(recon::Stage stage) noexcept override {
     const auto now = Clock::now();
     auto& v = ms_[static_cast<std::size_t>(stage)];
@@ -65,10 +80,13 @@ class StageTimer final : public recon::StageObserver {
     last_ = now;
   }
   const std::vector<double>& samples(recon::Stage s) const { return ms_[static_cast<std::size_t>(s)]; }
+  const std::vector<double>& frame_totals() const { return totals_; }
 
  private:
   std::array<std::vector<double>, 4> ms_;
-  Clock::time_point last_;
+  std::vector<double> totals_;
+  Clock::time_point last_, frame_start_;
+  bool in_frame_ = false;
 };
 
 double percentile(std::vector<double> v, double q) {
@@ -126,33 +144,110 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   return renderer.num_frames();
 }
 
+namespace {
+
+// Ground-truth head poses of a simulated recording (groundtruth/poses.csv, head-to-camera), or
+// an empty vector when the recording has none. A present but malformed file is an error.
+Result<std::vector<Eigen::Isometry3d>> read_true_poses(const std::filesystem::path& dir, std::size_t frames) {
+  const std::filesystem::path path = dir / "groundtruth" / "poses.csv";
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return std::vector<Eigen::Isometry3d>{};
+  auto table = read_csv_table(path.string());
+  if (!table) return std::move(table).error();
+  std::array<Eigen::VectorXd, 7> c;
+  const std::array<const char*, 7> names{"qw", "qx", "qy", "qz", "tx", "ty", "tz"};
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    auto col = table->numeric_column(names[k]);
+    if (!col) return std::move(col).error();
+    c[k] = std::move(*col);
+  }
+  if (static_cast<std::size_t>(c[0].size()) != frames) {
+    return make_error(ErrorCode::kParse, path.string() + ": " + std::to_string(c[0].size()) + " poses for " +
+                                             std::to_string(frames) + " frames");
+  }
+  std::vector<Eigen::Isometry3d> poses(frames);
+  for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(frames); ++i) {
+    const Eigen::Quaterniond q(c[0][i], c[1][i], c[2][i], c[3][i]);
+    if (!std::isfinite(q.norm()) || std::fabs(q.norm() - 1.0) > 1e-6 || !std::isfinite(c[4][i] + c[5][i] + c[6][i])) {
+      return make_error(ErrorCode::kParse, path.string() + ": pose " + std::to_string(i) + " is not a unit quaternion and a finite translation");
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = q.toRotationMatrix();
+    T.translation() = Vec3(c[4][i], c[5][i], c[6][i]);
+    poses[static_cast<std::size_t>(i)] = T;
+  }
+  return poses;
+}
+
+// Trajectory errors against the truth, relative to the frame that set the world (as the
+// reconstruction's world is that frame's camera carried by the head): per tracked frame, the
+// rotation angle of truth^-1 * estimate and the displacement of the head centre (the volume
+// centre: a camera-origin translation would mix in ~14 mm per degree of rotation error).
+nlohmann::ordered_json trajectory_errors(const std::vector<Eigen::Isometry3d>& T_cam_head, int world_frame,
+                                         const std::vector<std::pair<int, Eigen::Isometry3d>>& estimates,
+                                         const Vec3& pivot_world) {
+  std::vector<double> rot_deg, trans_mm;
+  for (const auto& [k, est] : estimates) {
+    const Eigen::Isometry3d truth = T_cam_head[static_cast<std::size_t>(world_frame)] *
+                                    T_cam_head[static_cast<std::size_t>(k)].inverse();
+    const Eigen::Isometry3d err = truth.inverse() * est;
+    const double c = std::clamp((err.linear().trace() - 1.0) / 2.0, -1.0, 1.0);
+    rot_deg.push_back(std::acos(c) * 180.0 / 3.14159265358979323846);
+    trans_mm.push_back((est * (truth.inverse() * pivot_world) - pivot_world).norm() * 1e3);
+  }
+  nlohmann::ordered_json j;
+  j["frames_compared"] = estimates.size();
+  j["rotation_deg"] = {{"median", percentile(rot_deg, 0.5)}, {"p95", percentile(rot_deg, 0.95)},
+                       {"max", percentile(rot_deg, 1.0)}};
+  j["head_centre_mm"] = {{"median", percentile(trans_mm, 0.5)}, {"p95", percentile(trans_mm, 0.95)},
+                         {"max", percentile(trans_mm, 1.0)}};
+  return j;
+}
+
+}  // namespace
+
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir) {
   const auto t_start = Clock::now();
   auto src = ReplaySource::open(dir);
   if (!src) return std::move(src).error();
-  recon::ReconstructorConfig cfg;
-  cfg.intrinsics = (*src)->info().intrinsics;
-  recon::Reconstructor rec(cfg);
-  std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) *
-                                 static_cast<std::size_t>(cfg.intrinsics.height));
+  auto true_poses = read_true_poses(dir, (*src)->num_frames());
+  if (!true_poses) return std::move(true_poses).error();
   StageTimer timer((*src)->num_frames());
-  int total = 0, fused = 0, lost = 0, no_head = 0;
-  for (;;) {
-    auto meta = (*src)->read(raw);
-    if (!meta) return std::move(meta).error();
-    if (!meta->has_value()) break;
-    ++total;
-    timer.start();
-    const recon::FrameResult r = rec.process_frame(raw, &timer);
-    fused += r.fused;
-    no_head += !r.head_found;
-    lost += r.head_found && r.quality == recon::TrackQuality::kLost;
-  }
-  if (fused == 0) {
-    return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(total) + " frames");
-  }
+  int total = 0, fused = 0, lost = 0, no_head = 0, world_frame = -1;
   std::vector<Vec3> points, normals;
-  rec.extract_points(points, normals);
+  std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
+  Vec3 pivot_world = Vec3::Zero();
+  double frames_rss_mb = 0.0;
+  {
+    // The per-frame state (volume, pyramids, frame buffer) lives only while frames come in, so
+    // that the surface stage after it reuses that memory (peak RSS = the larger of the two).
+    recon::ReconstructorConfig cfg;
+    cfg.intrinsics = (*src)->info().intrinsics;
+    recon::Reconstructor rec(cfg);
+    std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) *
+                                   static_cast<std::size_t>(cfg.intrinsics.height));
+    for (;;) {
+      auto meta = (*src)->read(raw);
+      if (!meta) return std::move(meta).error();
+      if (!meta->has_value()) break;
+      ++total;
+      timer.start();
+      const bool was_initialized = rec.initialized();
+      const recon::FrameResult r = rec.process_frame(raw, &timer);
+      fused += r.fused;
+      no_head += !r.head_found;
+      lost += r.head_found && r.quality == recon::TrackQuality::kLost;
+      if (!was_initialized && rec.initialized()) world_frame = total - 1;
+      if (r.head_found && r.quality != recon::TrackQuality::kLost) estimates.emplace_back(total - 1, r.T_world_cam.cast<double>());
+    }
+    timer.finish();
+    if (fused == 0) {
+      return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(total) + " frames");
+    }
+    rec.extract_points(points, normals);
+    pivot_world = rec.volume().centre().cast<double>();
+    frames_rss_mb = peak_rss_mb();
+  }
   if (points.size() < 1000) {
     return make_error(ErrorCode::kNumerical, "too little surface was fused (" + std::to_string(points.size()) + " points)");
   }
@@ -179,11 +274,14 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   for (const auto& [name, stage] : stages) {
     j[name] = {{"median_ms", percentile(timer.samples(stage), 0.5)}, {"p95_ms", percentile(timer.samples(stage), 0.95)}};
   }
+  j["frame"] = {{"median_ms", percentile(timer.frame_totals(), 0.5)}, {"p95_ms", percentile(timer.frame_totals(), 0.95)}};
   j["points"] = points.size();
   j["poisson_ms"] = poisson_ms;
   j["trim_ms"] = trim_ms;
   j["mesh"] = {{"vertices", mesh->num_vertices()}, {"faces", mesh->num_faces()}, {"clean_face_mesh", report.is_clean_face_mesh()}};
+  if (!true_poses->empty()) j["trajectory"] = trajectory_errors(*true_poses, world_frame, estimates, pivot_world);
   j["total_s"] = ms_since(t_start) / 1e3;
+  j["frames_peak_rss_mb"] = frames_rss_mb;
   j["peak_rss_mb"] = peak_rss_mb();
   char line[256];
   std::snprintf(line, sizeof line, "%d frames, %d fused, %d lost, %d without a head; %zu points -> %zu vertices (%s)",

@@ -1,5 +1,6 @@
 #include "algo/recon/icp.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -16,16 +17,17 @@ constexpr float kDeg = std::numbers::pi_v<float> / 180.0f;
 // Associates every frame pixel of `level` and accumulates the normal equations at T_world_cam.
 IcpPartial accumulate(const IcpParams& p, const ModelPyramid& model, const FramePyramid& frame, int level,
                       const Pose& T_world_cam, IcpWorkspace& ws) noexcept {
-  const auto l = static_cast<std::size_t>(level);
   const PointNormalMap& fm_map = frame.map(level);
-  const PointNormalMap& mm = model.maps[l];
-  const LevelIntrinsics& mi = model.intr[l];
+  const auto ml = static_cast<std::size_t>(std::max(level, model.first_level));
+  const PointNormalMap& mm = model.maps[ml];
+  const LevelIntrinsics& mi = model.intr[ml];
   const Pose T_model_cam = model.T_world_cam.inverse() * T_world_cam;
   const float min_cos = std::cos(p.max_angle_deg * kDeg);
-  for (int v = 0; v < fm_map.height; ++v) {
+  const PixelBox& box = frame.valid_box(level);  // outside it the frame has no point
+  for (int v = box.v0; v <= box.v1; ++v) {
     IcpPartial& row = ws.rows[static_cast<std::size_t>(v)];
     row = IcpPartial{};
-    for (int u = 0; u < fm_map.width; ++u) {
+    for (int u = box.u0; u <= box.u1; ++u) {
       const std::size_t i = fm_map.index(u, v);
       if (!is_valid(fm_map.normals[i])) continue;
       const Vec3f q = T_model_cam * fm_map.vertices[i];
@@ -47,7 +49,7 @@ IcpPartial accumulate(const IcpParams& p, const ModelPyramid& model, const Frame
     }
   }
   IcpPartial sum;
-  for (int v = 0; v < fm_map.height; ++v) {
+  for (int v = box.v0; v <= box.v1; ++v) {
     const IcpPartial& row = ws.rows[static_cast<std::size_t>(v)];
     sum.A += row.A;
     sum.b += row.b;

@@ -1,5 +1,6 @@
 #include "algo/recon/preprocess.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "algo/core/assert.h"
@@ -25,9 +26,13 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
     intr_[li] = level_intrinsics(intr, l, true);
     filtered_[li].assign(pixels(intr_[li]), 0.0f);
     maps_[li].resize(intr_[li].width, intr_[li].height);
+    box_[li] = PixelBox{0, 0, intr_[li].width - 1, intr_[li].height - 1};  // everything is (validly) invalid
   }
-  converted_.assign(pixels(intr_[0]), 0.0f);
   depth_.assign(pixels(intr_[0]), 0.0f);
+  for (std::size_t r = 0; r < metres_.size(); ++r) {
+    const auto z = static_cast<float>(kinect_raw_to_metres(static_cast<std::uint16_t>(r)));
+    metres_[r] = (z >= p_.min_depth_m && z <= p_.max_depth_m) ? z : 0.0f;
+  }
   const float two_s2 = 2.0f * p_.bilateral_sigma_px * p_.bilateral_sigma_px;
   for (int dv = -kRadius; dv <= kRadius; ++dv) {
     for (int du = -kRadius; du <= kRadius; ++du) {
@@ -45,67 +50,100 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
 
 void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {
   FM_ASSERT(raw.size() == depth_.size(), "raw frame size does not match the intrinsics");
-  for (std::size_t i = 0; i < raw.size(); ++i) {
-    const auto z = static_cast<float>(kinect_raw_to_metres(raw[i]));
-    converted_[i] = (z >= p_.min_depth_m && z <= p_.max_depth_m) ? z : 0.0f;
-  }
-  remove_flying_pixels();
+  remove_flying_pixels(raw);
 }
 
-void FramePyramid::remove_flying_pixels() noexcept {
+// Converts through the table and drops flying pixels in one pass over the raw frame (the table
+// is 8 KB, so the neighbours' lookups stay in the first-level cache); also finds the bounding
+// box of what remains.
+void FramePyramid::remove_flying_pixels(std::span<const std::uint16_t> raw) noexcept {
   const int w = intr_[0].width, h = intr_[0].height;
+  const auto z_of = [&](int u, int v) { return metres_[std::min<std::size_t>(raw[at(u, v, w)], kKinectNoData)]; };
+  PixelBox b{w, h, -1, -1};
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
-      const float z = converted_[at(u, v, w)];
+      const float z = z_of(u, v);
       bool keep = z > 0.0f && u > 0 && v > 0 && u < w - 1 && v < h - 1;
       const float limit = p_.flying_jump_rel * z;
       for (int dv = -1; keep && dv <= 1; ++dv) {
         for (int du = -1; du <= 1; ++du) {
-          const float zn = converted_[at(u + du, v + dv, w)];
+          const float zn = z_of(u + du, v + dv);
           if (zn > 0.0f && std::fabs(zn - z) > limit) keep = false;
         }
       }
       depth_[at(u, v, w)] = keep ? z : 0.0f;
+      if (keep) {
+        b.u0 = std::min(b.u0, u);
+        b.u1 = std::max(b.u1, u);
+        b.v0 = std::min(b.v0, v);
+        b.v1 = std::max(b.v1, v);
+      }
     }
   }
+  depth_box_ = b.empty() ? PixelBox{} : b;
 }
 
 int FramePyramid::mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept {
   const LevelIntrinsics& li = intr_[0];
   const float r2 = radius_m * radius_m;
   int kept = 0;
-  for (int v = 0; v < li.height; ++v) {
-    for (int u = 0; u < li.width; ++u) {
+  PixelBox b{li.width, li.height, -1, -1};
+  for (int v = depth_box_.v0; v <= depth_box_.v1; ++v) {
+    for (int u = depth_box_.u0; u <= depth_box_.u1; ++u) {
       float& z = depth_[at(u, v, li.width)];
       if (z <= 0.0f) continue;
       if ((li.backproject(u, v, z) - centre_cam).squaredNorm() > r2) {
         z = 0.0f;
-      } else {
-        ++kept;
+        continue;
       }
+      ++kept;
+      b.u0 = std::min(b.u0, u);
+      b.u1 = std::max(b.u1, u);
+      b.v0 = std::min(b.v0, v);
+      b.v1 = std::max(b.v1, v);
     }
   }
+  depth_box_ = b.empty() ? PixelBox{} : b;
   return kept;
 }
 
 void FramePyramid::build_levels() noexcept {
+  const PixelBox& b = depth_box_;  // masking usually leaves only the head's pixels in it
+  // Clear what the previous frame wrote, then work inside the new boxes only.
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    const auto li = static_cast<std::size_t>(l);
+    const PixelBox& old = box_[li];
+    for (int v = old.v0; v <= old.v1; ++v) {
+      for (int u = old.u0; u <= old.u1; ++u) {
+        const std::size_t i = at(u, v, intr_[li].width);
+        filtered_[li][i] = 0.0f;
+        maps_[li].vertices[i] = invalid_vec3f();
+        maps_[li].normals[i] = invalid_vec3f();
+      }
+    }
+    box_[li] = b.empty() ? PixelBox{} : PixelBox{b.u0 >> l, b.v0 >> l, b.u1 >> l, b.v1 >> l};
+  }
   bilateral();
   for (int l = 1; l < kPyramidLevels; ++l) downsample(l);
   for (int l = 0; l < kPyramidLevels; ++l) compute_maps(l);
 }
 
 int FramePyramid::drop_points_below(float y_max_cam) noexcept {
-  for (PointNormalMap& m : maps_) {
-    for (std::size_t i = 0; i < m.vertices.size(); ++i) {
-      if (is_valid(m.vertices[i]) && m.vertices[i].y() > y_max_cam) {
-        m.vertices[i] = invalid_vec3f();
-        m.normals[i] = invalid_vec3f();
+  valid_points_ = 0;
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    PointNormalMap& m = maps_[static_cast<std::size_t>(l)];
+    const PixelBox& b = box_[static_cast<std::size_t>(l)];
+    for (int v = b.v0; v <= b.v1; ++v) {
+      for (int u = b.u0; u <= b.u1; ++u) {
+        const std::size_t i = m.index(u, v);
+        if (is_valid(m.vertices[i]) && m.vertices[i].y() > y_max_cam) {
+          m.vertices[i] = invalid_vec3f();
+          m.normals[i] = invalid_vec3f();
+        }
+        if (l == 0 && is_valid(m.normals[i])) ++valid_points_;
       }
     }
   }
-  const PointNormalMap& m0 = maps_[0];
-  valid_points_ = 0;
-  for (const Vec3f& n : m0.normals) valid_points_ += is_valid(n) ? 1 : 0;
   return valid_points_;
 }
 
@@ -113,8 +151,9 @@ void FramePyramid::bilateral() noexcept {
   const int w = intr_[0].width, h = intr_[0].height;
   std::vector<float>& out = filtered_[0];
   const auto bins = static_cast<int>(range_w_.size());
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
+  const PixelBox& b = box_[0];
+  for (int v = b.v0; v <= b.v1; ++v) {
+    for (int u = b.u0; u <= b.u1; ++u) {
       const float z = depth_[at(u, v, w)];
       if (z <= 0.0f) {
         out[at(u, v, w)] = 0.0f;
@@ -147,8 +186,9 @@ void FramePyramid::downsample(int level) noexcept {
   std::vector<float>& out = filtered_[static_cast<std::size_t>(level)];
   const int wi = intr_[static_cast<std::size_t>(level - 1)].width;
   const LevelIntrinsics& lo = intr_[static_cast<std::size_t>(level)];
-  for (int v = 0; v < lo.height; ++v) {
-    for (int u = 0; u < lo.width; ++u) {
+  const PixelBox& b = box_[static_cast<std::size_t>(level)];
+  for (int v = b.v0; v <= b.v1; ++v) {
+    for (int u = b.u0; u <= b.u1; ++u) {
       const std::array<float, 4> z{in[at(2 * u, 2 * v, wi)], in[at(2 * u + 1, 2 * v, wi)],
                                    in[at(2 * u, 2 * v + 1, wi)], in[at(2 * u + 1, 2 * v + 1, wi)]};
       float ref = 0.0f, sum = 0.0f;
@@ -172,8 +212,9 @@ void FramePyramid::compute_maps(int level) noexcept {
   PointNormalMap& m = maps_[l];
   const float jump = p_.normal_jump_rel * static_cast<float>(1 << level);
   int valid = 0;
-  for (int v = 0; v < li.height; ++v) {
-    for (int u = 0; u < li.width; ++u) {
+  const PixelBox& b = box_[l];
+  for (int v = b.v0; v <= b.v1; ++v) {
+    for (int u = b.u0; u <= b.u1; ++u) {
       const std::size_t i = at(u, v, li.width);
       const float zc = z[i];
       m.vertices[i] = zc > 0.0f ? li.backproject(u, v, zc) : invalid_vec3f();

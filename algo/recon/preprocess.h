@@ -61,7 +61,8 @@ class FramePyramid {
   int drop_points_below(float y_max_cam) noexcept;
 
   // Level-0 depth after load_raw (and masking), unfiltered: the input of TSDF integration
-  // (KinectFusion fuses the raw depth, the filtered one is for tracking).
+  // (KinectFusion fuses the raw depth, the filtered one is for tracking). Writers may only
+  // invalidate pixels (set 0): the pyramid tracks the bounding box of the valid ones.
   std::span<const float> depth_m() const noexcept { return depth_; }
   std::span<float> depth_m() noexcept { return depth_; }
   std::span<const float> filtered_m(int level) const noexcept { return filtered_[static_cast<std::size_t>(level)]; }
@@ -70,23 +71,28 @@ class FramePyramid {
   const PreprocessParams& params() const noexcept { return p_; }
   // Valid vertices with a normal on level 0 after build_levels().
   int valid_points() const noexcept { return valid_points_; }
+  // After build_levels(): the pixels of `level` outside this box are invalid (0 in filtered_m,
+  // invalid in map) -- the bounding box of the valid depth, so that later stages can skip the rest.
+  const PixelBox& valid_box(int level) const noexcept { return box_[static_cast<std::size_t>(level)]; }
 
  private:
-  void remove_flying_pixels() noexcept;
+  void remove_flying_pixels(std::span<const std::uint16_t> raw) noexcept;
   void bilateral() noexcept;
   void downsample(int level) noexcept;
   void compute_maps(int level) noexcept;
 
   PreprocessParams p_;
   std::array<LevelIntrinsics, kPyramidLevels> intr_;
-  std::vector<float> converted_;  // metres, before flying-pixel removal
   std::vector<float> depth_;      // metres, level 0, unfiltered
   std::array<std::vector<float>, kPyramidLevels> filtered_;
   std::array<PointNormalMap, kPyramidLevels> maps_;
+  std::array<float, kKinectNoData + 1> metres_{};  // raw value -> depth, range-checked (0 = invalid)
   std::array<float, 7 * 7> spatial_w_{};
   std::array<float, 256> range_w_{};
   float range_bin_inv_ = 0;
   int valid_points_ = 0;
+  std::array<PixelBox, kPyramidLevels> box_;  // per level: outside it, filtered_ and maps_ are invalid
+  PixelBox depth_box_;                        // outside it, depth_ is 0
 };
 
 }  // namespace fm::recon

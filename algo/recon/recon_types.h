@@ -51,6 +51,12 @@ inline LevelIntrinsics level_intrinsics(const Intrinsics& intr, int level, bool 
   return li;
 }
 
+// An inclusive rectangle of pixels.
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;  // empty by default
+  bool empty() const noexcept { return u1 < u0 || v1 < v0; }
+};
+
 // Vertex and normal map of one level, row-major, width*height entries each; invalid entries
 // are invalid_vec3f(). Sized once (resize()), then rewritten in place.
 struct PointNormalMap {

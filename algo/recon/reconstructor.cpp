@@ -6,7 +6,8 @@ Reconstructor::Reconstructor(const ReconstructorConfig& cfg)
     : cfg_(cfg),
       frame_(cfg.intrinsics, cfg.preprocess),
       volume_(cfg.volume),
-      model_(cfg.intrinsics),
+      tiles_(cfg.intrinsics.width, cfg.intrinsics.height),
+      model_(cfg.intrinsics, cfg.raycast.level),
       icp_ws_(cfg.intrinsics) {}
 
 void Reconstructor::reset() noexcept {
@@ -23,10 +24,10 @@ void notify(StageObserver* observer, Stage stage) noexcept {
 }  // namespace
 
 void Reconstructor::fuse_and_predict(const Pose& T_world_cam, StageObserver* observer) noexcept {
-  volume_.integrate(frame_.depth_m(), frame_.intrinsics(0), T_world_cam);
+  volume_.integrate(frame_.depth_m(), frame_.intrinsics(0), T_world_cam, tiles_);
   ++frames_fused_;
   notify(observer, Stage::kIntegrate);
-  raycast(volume_, T_world_cam, cfg_.raycast, model_);
+  raycast(volume_, T_world_cam, cfg_.raycast, model_, RaycastGuide{frame_.depth_m(), &tiles_});
   notify(observer, Stage::kRaycast);
 }
 

@@ -100,6 +100,7 @@ class Reconstructor {
   ReconstructorConfig cfg_;
   FramePyramid frame_;
   TsdfVolume volume_;
+  DepthTiles tiles_;
   ModelPyramid model_;
   IcpWorkspace icp_ws_;
   Pose T_last_ = Pose::Identity();

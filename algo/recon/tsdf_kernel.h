@@ -20,8 +20,10 @@ inline constexpr float kTsdfScale = 32767.0f;
 
 inline float voxel_tsdf(const Voxel& v) noexcept { return static_cast<float>(v.tsdf) / kTsdfScale; }
 
+// Rounds half away from zero (as lround, without the library call: this runs per voxel).
 inline std::int16_t encode_tsdf(float f) noexcept {
-  return static_cast<std::int16_t>(std::lround(std::clamp(f, -1.0f, 1.0f) * kTsdfScale));
+  const float x = std::clamp(f, -1.0f, 1.0f) * kTsdfScale;
+  return static_cast<std::int16_t>(x >= 0.0f ? x + 0.5f : x - 0.5f);
 }
 
 // Fuses one observation. sdf_m = measured depth minus the voxel's depth along the optical axis

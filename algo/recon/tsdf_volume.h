@@ -1,8 +1,14 @@
 // One dense TSDF volume of fixed size (KinectFusion), allocated once. Axis-aligned in the
 // world frame (recon_types.h); voxel (i, j, k) has its centre at origin + (i+.5, j+.5, k+.5) *
-// voxel_size. Memory: 4 bytes a voxel (16 MB for the default 160^3).
+// voxel_size. Memory: 4 bytes a voxel (16 MB for the default 160^3) plus one byte per block.
+//
+// Blocks: the voxels are grouped in cubes of kBlockVoxels^3. Integration visits only the blocks
+// whose depth range can meet the truncation band of the frame (DepthTiles bounds the frame's
+// depth over the block's image footprint); each block remembers whether it holds a voxel near a
+// surface (seen and not saturated), so that raycasting can leap over the empty ones.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -11,6 +17,38 @@
 #include "algo/recon/tsdf_kernel.h"
 
 namespace fm::recon {
+
+// Minimum and maximum valid depth over square tiles of a depth map: a conservative bound of the
+// depth over any image rectangle, for culling the volume's blocks. Sized once; build() per frame.
+class DepthTiles {
+ public:
+  static constexpr int kTilePixels = 8;
+
+  // Every allocation happens here. Pre: width, height > 0.
+  DepthTiles(int width, int height);
+
+  // Rebuilds the bounds from depth_m (width*height, metres, 0 = invalid). Allocates nothing.
+  void build(std::span<const float> depth_m) noexcept;
+  // Bounds of the valid depth over the pixels [u0, u1] x [v0, v1] (inclusive, clamped to the
+  // image, rounded out to whole tiles); false if none is valid there.
+  bool bounds(int u0, int v0, int u1, int v1, float& d_min, float& d_max) const noexcept;
+
+  // Bounds of the valid depth over tile (tx, ty) and its 8 neighbours (after build()); false if
+  // none of them holds a valid pixel.
+  bool neighbourhood_bounds(int tx, int ty, float& d_min, float& d_max) const noexcept {
+    const std::size_t t = static_cast<std::size_t>(ty) * static_cast<std::size_t>(tiles_x_) + static_cast<std::size_t>(tx);
+    d_min = near_min_[t];
+    d_max = near_max_[t];
+    return d_max > 0.0f;
+  }
+  int width() const noexcept { return width_; }
+  int height() const noexcept { return height_; }
+
+ private:
+  int width_, height_, tiles_x_, tiles_y_;
+  std::vector<float> min_, max_;            // per tile; min_ = +inf, max_ = 0 where no pixel is valid
+  std::vector<float> near_min_, near_max_;  // the same over each tile's 3 x 3 neighbourhood
+};
 
 struct VolumeConfig {
   int resolution = 160;          // voxels a side: 160 x 2 mm = 0.32 m, a head and upper neck
@@ -32,11 +70,18 @@ class TsdfVolume {
   // Centres the cube on centre_world (metres).
   void place(const Vec3f& centre_world) noexcept;
 
-  // Projects every voxel centre into depth_m (level-0 depth, metres, 0 = invalid, li its
-  // intrinsics, nearest pixel) seen from T_world_cam and updates it with update_voxel().
-  // Returns the number of voxels updated. Cost O(resolution^3). Allocates nothing.
-  // Pre: depth_m.size() == li.width * li.height.
-  int integrate(std::span<const float> depth_m, const LevelIntrinsics& li, const Pose& T_world_cam) noexcept;
+  static constexpr int kBlockVoxels = 8;
+
+  // Projects the voxel centres into depth_m (level-0 depth, metres, 0 = invalid, li its
+  // intrinsics, nearest pixel) seen from T_world_cam and updates them with update_voxel().
+  // Only blocks that can hold a voxel within the truncation band are visited (tiles, rebuilt
+  // here from depth_m, bound the depth); in them every voxel at most the truncation behind the
+  // measured surface is updated, free space in front included. Blocks entirely farther than the
+  // truncation in front of the surface are not carved: the band is what the surface needs.
+  // Returns the number of voxels updated. Cost O(blocks + band voxels). Allocates nothing.
+  // Pre: depth_m.size() == li.width * li.height == tiles' size.
+  int integrate(std::span<const float> depth_m, const LevelIntrinsics& li, const Pose& T_world_cam,
+                DepthTiles& tiles) noexcept;
 
   // Trilinear TSDF (units of truncation) at p_world; false if p is outside the voxel-centre
   // lattice or any of the 8 voxels has weight < min_weight.
@@ -53,6 +98,17 @@ class TsdfVolume {
     return origin_ + voxel_size_ * Vec3f(static_cast<float>(i) + 0.5f, static_cast<float>(j) + 0.5f,
                                          static_cast<float>(k) + 0.5f);
   }
+  // Blocks a side, and whether block (bi, bj, bk) holds a seen voxel whose TSDF is below +1
+  // (sticky until reset(): a conservative "a surface may be here").
+  int blocks_per_side() const noexcept { return blocks_; }
+  bool block_near_surface(int bi, int bj, int bk) const noexcept {
+    return block_flags_[(static_cast<std::size_t>(bk) * static_cast<std::size_t>(blocks_) + static_cast<std::size_t>(bj)) *
+                            static_cast<std::size_t>(blocks_) +
+                        static_cast<std::size_t>(bi)] != 0;
+  }
+  int blocks_near_surface() const noexcept;
+  // Blocks the last integrate() visited (the rest were culled).
+  int blocks_visited() const noexcept { return blocks_visited_; }
   const VolumeConfig& config() const noexcept { return cfg_; }
   int resolution() const noexcept { return cfg_.resolution; }
   float voxel_size_m() const noexcept { return voxel_size_; }
@@ -60,20 +116,30 @@ class TsdfVolume {
   float side_m() const noexcept { return voxel_size_ * static_cast<float>(cfg_.resolution); }
   const Vec3f& origin() const noexcept { return origin_; }  // min corner, world frame
   Vec3f centre() const noexcept { return origin_ + Vec3f::Constant(0.5f * side_m()); }
-  std::size_t memory_bytes() const noexcept { return voxels_.size() * sizeof(Voxel); }
+  std::size_t memory_bytes() const noexcept { return voxels_.size() * sizeof(Voxel) + block_flags_.size(); }
 
  private:
   std::size_t index(int i, int j, int k) const noexcept {
     const auto n = static_cast<std::size_t>(cfg_.resolution);
     return (static_cast<std::size_t>(k) * n + static_cast<std::size_t>(j)) * n + static_cast<std::size_t>(i);
   }
-  void integrate_row(int j, int k, std::span<const float> depth_m, const LevelIntrinsics& li,
+  // The 8 TSDF values of the cell holding p_world (x fastest) and p's position in it.
+  bool cell(const Vec3f& p_world, std::uint16_t min_weight, std::array<float, 8>& c, Vec3f& frac) const noexcept;
+  // Updates voxels i0..i1-1 of row (j, k); returns whether one of them is now near a surface.
+  bool integrate_row(int i0, int i1, int j, int k, std::span<const float> depth_m, const LevelIntrinsics& li,
                      const Pose& T_cam_world, int& updated) noexcept;
+  // Whether block (bi, bj, bk) can hold a voxel of the band; z_limit: the depth beyond which
+  // none of its voxels can be updated.
+  bool block_in_band(int bi, int bj, int bk, const LevelIntrinsics& li, const Pose& T_cam_world,
+                     const DepthTiles& tiles, float& z_limit) const noexcept;
 
   VolumeConfig cfg_;
   float voxel_size_;
+  int blocks_;  // ceil(resolution / kBlockVoxels)
+  int blocks_visited_ = 0;
   Vec3f origin_ = Vec3f::Zero();
   std::vector<Voxel> voxels_;
+  std::vector<std::uint8_t> block_flags_;
 };
 
 }  // namespace fm::recon

@@ -1,2 +1,5 @@
 add_executable(fm_bench_features bench_features.cpp)
 target_link_libraries(fm_bench_features PRIVATE fm_algo_features fm_sim benchmark::benchmark fm_warnings)
+
+add_executable(fm_bench_recon bench_recon.cpp)
+target_link_libraries(fm_bench_recon PRIVATE fm_algo_recon fm_algo_surface fm_sim benchmark::benchmark fm_warnings)

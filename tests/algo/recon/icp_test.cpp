@@ -25,13 +25,14 @@ struct Fixture {
   }();
   FramePyramid frame{cfg.intrinsics, cfg.preprocess};
   TsdfVolume volume{cfg.volume};
-  ModelPyramid model{cfg.intrinsics};
+  ModelPyramid model{cfg.intrinsics, cfg.raycast.level};
   IcpWorkspace ws{cfg.intrinsics};
+  DepthTiles tiles{cfg.intrinsics.width, cfg.intrinsics.height};
 
   explicit Fixture(const std::vector<std::uint16_t>& raw_a) {
     const HeadRoi roi = load(raw_a);
     volume.place(roi.centre_cam);
-    (void)volume.integrate(frame.filtered_m(0), frame.intrinsics(0), Pose::Identity());
+    (void)volume.integrate(frame.filtered_m(0), frame.intrinsics(0), Pose::Identity(), tiles);
     raycast(volume, Pose::Identity(), cfg.raycast, model);
   }
   HeadRoi load(const std::vector<std::uint16_t>& raw) {
@@ -78,7 +79,11 @@ TEST(Icp, IdenticalFramesGiveTheIdentity) {
   EXPECT_EQ(r.quality, TrackQuality::kGood) << track_quality_name(r.quality);
   std::printf("identical: rms %.3f mm, inliers %d (%.2f), %d iterations\n", r.rms_m * 1e3, r.inliers,
               r.inlier_ratio, r.iterations);
-  expect_pose_near(r.T_world_cam, Eigen::Isometry3d::Identity(), fx.volume.centre(), 1e-4, 0.02);
+  // The model is cast at half resolution (RaycastParams::level 1), so a frame point meets the
+  // model plane of a point up to one full-resolution pixel away (s = 1.4 mm at 0.8 m): on the
+  // nose (curvature radius R ~ 10 mm) that plane is off by up to s^2 / 2R ~ 0.1 mm, which over
+  // the face's ~60 mm lever tilts the fit by up to ~0.1 deg.
+  expect_pose_near(r.T_world_cam, Eigen::Isometry3d::Identity(), fx.volume.centre(), 1e-4, 0.1);
 }
 
 TEST(Icp, RecoversAKnownSmallMotion) {
