@@ -47,7 +47,7 @@ Trajectory make_trajectory(const AcquisitionParams& p, const FaceLandmarks& lm) 
   const int n = std::max(p.frames, 1);
   for (int i = 0; i < n; ++i) {
     const double t = i / p.fps;
-    const double s = static_cast<double>(i) / n;  // one full left-right cycle over the session
+    const double s = static_cast<double>(i) / n + p.start_phase;  // one full left-right cycle over the session
     const double yaw = p.yaw_deg * kDeg * std::sin(2.0 * std::numbers::pi * s);
     const double pitch = p.pitch_deg * kDeg * std::sin(4.0 * std::numbers::pi * s + phase_pitch);
     const double roll = p.roll_deg * kDeg * std::sin(2.0 * std::numbers::pi * s + phase_roll);

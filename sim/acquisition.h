@@ -26,6 +26,7 @@ struct AcquisitionParams {
   double sensor_below_m = 0.15;   // sensor height below the nose tip; it is tilted up to the face
   bool wall = true;               // a wall 0.6 m behind the head
   std::uint64_t seed = 1;         // noise, and the small random phase of pitch/roll/sway
+  double start_phase = 0.0;       // where in the left-right cycle the session starts (0..1): a start pose
 };
 
 // Poses of one session. World frame = head frame at rest (+y up, +z out of the face).

@@ -63,8 +63,12 @@ int run_compare(const CompareOptions& o) {
     j["max_mm"] = c->distance.max * 1e3;
     j["signed_mean_mm"] = c->signed_mean_m * 1e3;
     j["completeness"] = c->completeness;
+    const Eigen::Matrix3d& R = c->R_ref_a;
     j["icp"] = {{"iterations", c->icp_iterations}, {"rms_mm", c->icp_rms_m * 1e3}, {"rotation_deg", angle_deg},
-                {"translation_mm", c->t_ref_a.norm() * 1e3}};
+                {"translation_mm", c->t_ref_a.norm() * 1e3},
+                // x_reference = R x_mesh + t (metres): to carry points between the two frames
+                {"R", {{R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}}},
+                {"t_m", {c->t_ref_a.x(), c->t_ref_a.y(), c->t_ref_a.z()}}};
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("within %.1f mm of the nose tip: mean %.3f mm, sd %.3f, median %.3f, p95 %.3f, max %.3f (%lld vertices); "

@@ -54,6 +54,9 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--noise", o->noise, "kinect1 or none")->check(CLI::IsMember({"kinect1", "none"}))->capture_default_str();
   sub->add_option("--background", o->background, "wall or none")->check(CLI::IsMember({"wall", "none"}))->capture_default_str();
   sub->add_option("--seed", o->acq.seed, "noise seed")->capture_default_str();
+  sub->add_option("--start-phase", o->acq.start_phase, "where in the left-right turn the session starts (0..1)")
+      ->check(CLI::Range(-1.0, 1.0))
+      ->capture_default_str();
   sub->add_option("--preview-png", o->preview_png, "write the first depth frame as a PNG");
   sub->callback([o, &chosen] { chosen = [o] { return run_simulate(*o); }; });
 }

@@ -115,7 +115,7 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   nlohmann::ordered_json extra;
   extra["simulated"] = true;
   extra["simulation"] = {{"head", head.description}, {"noise", spec.noise},   {"background", spec.background},
-                         {"seed", acq.seed},         {"frames", acq.frames}, {"yaw_deg", acq.yaw_deg},
+                         {"seed", acq.seed},         {"frames", acq.frames}, {"yaw_deg", acq.yaw_deg}, {"start_phase", acq.start_phase},
                          {"distance_m", acq.distance_m}};
   extra["groundtruth"] = {{"head", "groundtruth/head.ply"},
                           {"landmarks", "groundtruth/landmarks.json"},
