@@ -28,6 +28,7 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
     maps_[li].resize(intr_[li].width, intr_[li].height);
     box_[li] = PixelBox{0, 0, intr_[li].width - 1, intr_[li].height - 1};  // everything is (validly) invalid
   }
+  converted_.assign(pixels(intr_[0]), 0.0f);
   depth_.assign(pixels(intr_[0]), 0.0f);
   for (std::size_t r = 0; r < metres_.size(); ++r) {
     const auto z = static_cast<float>(kinect_raw_to_metres(static_cast<std::uint16_t>(r)));
@@ -50,24 +51,22 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
 
 void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {
   FM_ASSERT(raw.size() == depth_.size(), "raw frame size does not match the intrinsics");
-  remove_flying_pixels(raw);
+  for (std::size_t i = 0; i < raw.size(); ++i) converted_[i] = metres_[std::min<std::size_t>(raw[i], kKinectNoData)];
+  remove_flying_pixels();
 }
 
-// Converts through the table and drops flying pixels in one pass over the raw frame (the table
-// is 8 KB, so the neighbours' lookups stay in the first-level cache); also finds the bounding
-// box of what remains.
-void FramePyramid::remove_flying_pixels(std::span<const std::uint16_t> raw) noexcept {
+// Drops flying pixels from converted_ into depth_ and finds the bounding box of what remains.
+void FramePyramid::remove_flying_pixels() noexcept {
   const int w = intr_[0].width, h = intr_[0].height;
-  const auto z_of = [&](int u, int v) { return metres_[std::min<std::size_t>(raw[at(u, v, w)], kKinectNoData)]; };
   PixelBox b{w, h, -1, -1};
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
-      const float z = z_of(u, v);
+      const float z = converted_[at(u, v, w)];
       bool keep = z > 0.0f && u > 0 && v > 0 && u < w - 1 && v < h - 1;
       const float limit = p_.flying_jump_rel * z;
       for (int dv = -1; keep && dv <= 1; ++dv) {
         for (int du = -1; du <= 1; ++du) {
-          const float zn = z_of(u + du, v + dv);
+          const float zn = converted_[at(u + du, v + dv, w)];
           if (zn > 0.0f && std::fabs(zn - z) > limit) keep = false;
         }
       }

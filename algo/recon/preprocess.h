@@ -76,13 +76,14 @@ class FramePyramid {
   const PixelBox& valid_box(int level) const noexcept { return box_[static_cast<std::size_t>(level)]; }
 
  private:
-  void remove_flying_pixels(std::span<const std::uint16_t> raw) noexcept;
+  void remove_flying_pixels() noexcept;
   void bilateral() noexcept;
   void downsample(int level) noexcept;
   void compute_maps(int level) noexcept;
 
   PreprocessParams p_;
   std::array<LevelIntrinsics, kPyramidLevels> intr_;
+  std::vector<float> converted_;  // metres, before flying-pixel removal
   std::vector<float> depth_;      // metres, level 0, unfiltered
   std::array<std::vector<float>, kPyramidLevels> filtered_;
   std::array<PointNormalMap, kPyramidLevels> maps_;
