@@ -70,11 +70,14 @@ fm_add_test(fm_test_drivers
 add_executable(fm_fakenect_replay_check drivers/fakenect_replay_check.c)
 target_link_libraries(fm_fakenect_replay_check PRIVATE PkgConfig::FREENECT)
 if(FM_BUILD_TOOLS)
+  # The target's own fakenect build of libfreenect (Debian ships it in <libdir>/fakenect); the
+  # wrapper script `fakenect` hard-codes the x86-64 path, so the test sets the two variables itself.
+  pkg_get_variable(FM_FREENECT_LIBDIR libfreenect libdir)
   add_test(NAME drivers.fakenect_replay
            COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/drivers/fakenect_replay_test.sh
-                   $<TARGET_FILE:facemorph> $<TARGET_FILE:fm_fakenect_replay_check>)
+                   "${FM_FREENECT_LIBDIR}/fakenect" $<TARGET_FILE:facemorph> $<TARGET_FILE:fm_fakenect_replay_check>
+                   ${CMAKE_CROSSCOMPILING_EMULATOR})
   set_tests_properties(drivers.fakenect_replay PROPERTIES LABELS drivers)
-  fm_no_qemu(drivers.fakenect_replay NO_QEMU "Debian's fakenect wrapper hard-codes the x86_64 fakenect library path")
 endif()
 
 fm_add_test(fm_test_surface

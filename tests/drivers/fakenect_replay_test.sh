@@ -1,11 +1,20 @@
 #!/usr/bin/env bash
-# A simulated recording replayed through Debian's fakenect wrapper and libfreenect's own API:
-# every depth frame must arrive with the bytes that were written.
-# Usage: fakenect_replay_test.sh FACEMORPH CHECK_PROGRAM
+# A simulated recording replayed through libfreenect's own fakenect build and its API: every
+# depth frame must arrive with the bytes that were written. Does what Debian's `fakenect`
+# wrapper does (FAKENECT_PATH, and the fakenect libfreenect first on the library path), but for
+# the target's library directory, so that it also runs under qemu for the board.
+# Usage: fakenect_replay_test.sh FAKENECT_LIBDIR FACEMORPH CHECK_PROGRAM [EMULATOR...]
 set -eu
-fm=$1 check=$2
+libdir=$1 fm=$2 check=$3
+shift 3
+emu=("$@")
+[ -e "$libdir/libfreenect.so.0.5" ] || { echo "no fakenect libfreenect in $libdir (package libfreenect0.5)"; exit 1; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-"$fm" simulate --out "$work/rec" --frames 6 --subject-seed 5 --sex m --fat 0.4 --seed 9 >/dev/null
-command -v fakenect >/dev/null || { echo "fakenect wrapper missing (package libfreenect-bin)"; exit 1; }
-fakenect "$work/rec" "$check" "$work/rec"
+"${emu[@]}" "$fm" simulate --out "$work/rec" --frames 6 --subject-seed 5 --sex m --fat 0.4 --seed 9 >/dev/null
+if [ ${#emu[@]} -gt 0 ]; then
+  # qemu-user passes its own environment to the guest with -E.
+  "${emu[@]}" -E "FAKENECT_PATH=$work/rec" -E "LD_LIBRARY_PATH=$libdir" "$check" "$work/rec"
+else
+  FAKENECT_PATH="$work/rec" LD_LIBRARY_PATH="$libdir${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$check" "$work/rec"
+fi
