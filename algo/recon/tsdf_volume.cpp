@@ -74,9 +74,8 @@ TsdfVolume::TsdfVolume(const VolumeConfig& cfg)
     : cfg_(cfg), voxel_size_(cfg.voxel_size_m), blocks_((cfg.resolution + kBlockVoxels - 1) / kBlockVoxels) {
   FM_ASSERT(cfg.resolution >= 2 && cfg.voxel_size_m > 0.0f && cfg.truncation_m > 0.0f && cfg.max_weight > 0,
             "invalid volume configuration");
-  const auto n = static_cast<std::size_t>(cfg.resolution);
-  voxels_.assign(n * n * n, Voxel{});
   const auto nb = static_cast<std::size_t>(blocks_);
+  voxels_.assign(nb * nb * nb * kBlockVoxels * kBlockVoxels * kBlockVoxels, Voxel{});
   block_flags_.assign(nb * nb * nb, 0);
   place(Vec3f::Zero());
 }
@@ -92,15 +91,14 @@ int TsdfVolume::blocks_near_surface() const noexcept {
   return static_cast<int>(std::count(block_flags_.begin(), block_flags_.end(), std::uint8_t{1}));
 }
 
-bool TsdfVolume::block_in_band(int bi, int bj, int bk, const LevelIntrinsics& li, const Pose& T_cam_world,
-                               const DepthTiles& tiles, float& z_limit) const noexcept {
-  // The block's box (whole voxels, so it contains every voxel centre) in the camera frame.
-  const int b = kBlockVoxels, n = cfg_.resolution;
-  const Vec3f lo = origin_ + voxel_size_ * Vec3f(static_cast<float>(bi * b), static_cast<float>(bj * b),
-                                                 static_cast<float>(bk * b));
-  const Vec3f ext = voxel_size_ * Vec3f(static_cast<float>(std::min(b, n - bi * b)),
-                                        static_cast<float>(std::min(b, n - bj * b)),
-                                        static_cast<float>(std::min(b, n - bk * b)));
+bool TsdfVolume::box_in_band(int i0, int j0, int k0, int size, const LevelIntrinsics& li, const Pose& T_cam_world,
+                             const DepthTiles& tiles) const noexcept {
+  // The box of voxels [i0, i0 + size) x ... (whole voxels, so it contains every voxel centre),
+  // in the camera frame.
+  const int n = cfg_.resolution;
+  const Vec3f lo = origin_ + voxel_size_ * Vec3f(static_cast<float>(i0), static_cast<float>(j0), static_cast<float>(k0));
+  const Vec3f ext = voxel_size_ * Vec3f(static_cast<float>(std::min(size, n - i0)), static_cast<float>(std::min(size, n - j0)),
+                                        static_cast<float>(std::min(size, n - k0)));
   const Vec3f c0 = T_cam_world * lo;
   const Vec3f ex = T_cam_world.linear().col(0) * ext.x(), ey = T_cam_world.linear().col(1) * ext.y(),
               ez = T_cam_world.linear().col(2) * ext.z();
@@ -118,7 +116,6 @@ bool TsdfVolume::block_in_band(int bi, int bj, int bk, const LevelIntrinsics& li
     v_min = std::min(v_min, v);
     v_max = std::max(v_max, v);
   }
-  z_limit = std::numeric_limits<float>::max();
   if (z_max <= 0.0f) return false;   // entirely behind the camera
   if (z_min <= 1e-3f) return true;   // straddles the camera plane: no safe footprint, visit it
   // Voxels use the nearest pixel, round(u); the footprint holds every voxel's pixel.
@@ -127,8 +124,7 @@ bool TsdfVolume::block_in_band(int bi, int bj, int bk, const LevelIntrinsics& li
   if (!tiles.bounds(px(u_min), px(v_min), px(u_max), px(v_max), d_min, d_max)) return false;
   // A voxel at depth z is in the band if d - trunc <= z <= d + trunc for its pixel's d.
   const float trunc = cfg_.truncation_m;
-  z_limit = d_max + trunc;  // a voxel deeper than this is behind every depth of the footprint
-  return z_min <= z_limit && z_max >= d_min - trunc;
+  return z_min <= d_max + trunc && z_max >= d_min - trunc;
 }
 
 int TsdfVolume::integrate(std::span<const float> depth_m, const LevelIntrinsics& li, const Pose& T_world_cam,
@@ -145,17 +141,21 @@ int TsdfVolume::integrate(std::span<const float> depth_m, const LevelIntrinsics&
   for (int bk = 0; bk < blocks_; ++bk) {
     for (int bj = 0; bj < blocks_; ++bj) {
       for (int bi = 0; bi < blocks_; ++bi, ++flag) {
-        float z_limit = 0.0f;
-        if (!block_in_band(bi, bj, bk, li, T_cam_world, tiles, z_limit)) continue;
+        if (!box_in_band(bi * b, bj * b, bk * b, b, li, T_cam_world, tiles)) continue;
         ++blocks_visited_;
+        // The block's eight sub-blocks are culled the same way: the band is thin (two
+        // truncations) against a block's diagonal, so about half of a visited block goes.
         bool near = false;
-        const int i0 = bi * b, i1 = std::min(n, i0 + b);
-        for (int k = bk * b; k < std::min(n, (bk + 1) * b); ++k) {
-          for (int j = bj * b; j < std::min(n, (bj + 1) * b); ++j) {
-            // A row wholly behind every depth of the block's footprint would not change: skip it.
-            const float za = (T_cam_world * voxel_centre(i0, j, k)).z(), zb = (T_cam_world * voxel_centre(i1 - 1, j, k)).z();
-            if (za > z_limit && zb > z_limit) continue;
-            near = integrate_row(i0, i1, j, k, depth_m, li, T_cam_world, updated) || near;
+        constexpr int h = kBlockVoxels / 2;
+        for (int sub = 0; sub < 8; ++sub) {
+          const int i0 = bi * b + ((sub & 1) != 0 ? h : 0), j0 = bj * b + ((sub & 2) != 0 ? h : 0),
+                    k0 = bk * b + ((sub & 4) != 0 ? h : 0);
+          if (i0 >= n || j0 >= n || k0 >= n || !box_in_band(i0, j0, k0, h, li, T_cam_world, tiles)) continue;
+          const int i1 = std::min(n, i0 + h);
+          for (int k = k0; k < std::min(n, k0 + h); ++k) {
+            for (int j = j0; j < std::min(n, j0 + h); ++j) {
+              near = integrate_row(i0, i1, j, k, depth_m, li, T_cam_world, updated) || near;
+            }
           }
         }
         if (near) block_flags_[flag] = 1;
@@ -169,7 +169,7 @@ bool TsdfVolume::integrate_row(int i0, int i1, int j, int k, std::span<const flo
                                const Pose& T_cam_world, int& updated) noexcept {
   const Vec3f step = T_cam_world.linear().col(0) * voxel_size_;
   Vec3f p = T_cam_world * voxel_centre(i0, j, k);
-  Voxel* row = &voxels_[index(0, j, k)];
+  Voxel* row = &voxels_[index(i0, j, k)];  // i0..i1-1 lie in one block: contiguous
   const float wmax = static_cast<float>(li.width) - 0.5f, hmax = static_cast<float>(li.height) - 0.5f;
   bool near = false;
   for (int i = i0; i < i1; ++i, p += step) {
@@ -180,9 +180,10 @@ bool TsdfVolume::integrate_row(int i0, int i1, int j, int k, std::span<const flo
     const auto u = static_cast<std::size_t>(uf + 0.5f), v = static_cast<std::size_t>(vf + 0.5f);
     const float d = depth_m[v * static_cast<std::size_t>(li.width) + u];
     if (d <= 0.0f) continue;
-    if (update_voxel(row[i], d - p.z(), cfg_.truncation_m, cfg_.max_weight)) {
+    Voxel& vox = row[i - i0];
+    if (update_voxel(vox, d - p.z(), cfg_.truncation_m, cfg_.max_weight)) {
       ++updated;
-      near = near || row[i].tsdf < std::numeric_limits<std::int16_t>::max();
+      near = near || vox.tsdf < std::numeric_limits<std::int16_t>::max();
     }
   }
   return near;
@@ -195,10 +196,10 @@ bool TsdfVolume::cell(const Vec3f& p_world, std::uint16_t min_weight, std::array
   if (!(fx >= 0.0f && fy >= 0.0f && fz >= 0.0f && fx < lim && fy < lim && fz < lim)) return false;
   const int i = static_cast<int>(fx), j = static_cast<int>(fy), k = static_cast<int>(fz);
   frac = Vec3f(g.x() - fx, g.y() - fy, g.z() - fz);
-  const auto n = static_cast<std::size_t>(cfg_.resolution);
-  const Voxel* b = &voxels_[index(i, j, k)];
-  const std::array<const Voxel*, 8> v{b, b + 1, b + n, b + n + 1, b + n * n, b + n * n + 1, b + n * n + n,
-                                      b + n * n + n + 1};
+  const std::array<const Voxel*, 8> v{&voxels_[index(i, j, k)],         &voxels_[index(i + 1, j, k)],
+                                      &voxels_[index(i, j + 1, k)],     &voxels_[index(i + 1, j + 1, k)],
+                                      &voxels_[index(i, j, k + 1)],     &voxels_[index(i + 1, j, k + 1)],
+                                      &voxels_[index(i, j + 1, k + 1)], &voxels_[index(i + 1, j + 1, k + 1)]};
   for (std::size_t q = 0; q < 8; ++q) {
     if (v[q]->weight < min_weight) return false;
     c[q] = voxel_tsdf(*v[q]);

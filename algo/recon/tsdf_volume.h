@@ -1,6 +1,7 @@
 // One dense TSDF volume of fixed size (KinectFusion), allocated once. Axis-aligned in the
 // world frame (recon_types.h); voxel (i, j, k) has its centre at origin + (i+.5, j+.5, k+.5) *
-// voxel_size. Memory: 4 bytes a voxel (16 MB for the default 160^3) plus one byte per block.
+// voxel_size. Memory: 4 bytes a voxel (16 MB for the default 160^3; a resolution that is not a
+// multiple of the block size is padded to one) plus one byte per block.
 //
 // Blocks: the voxels are grouped in cubes of kBlockVoxels^3. Integration visits only the blocks
 // whose depth range can meet the truncation band of the frame (DepthTiles bounds the frame's
@@ -70,7 +71,7 @@ class TsdfVolume {
   // Centres the cube on centre_world (metres).
   void place(const Vec3f& centre_world) noexcept;
 
-  static constexpr int kBlockVoxels = 8;
+  static constexpr int kBlockVoxels = 8;  // a power of two (index())
 
   // Projects the voxel centres into depth_m (level-0 depth, metres, 0 = invalid, li its
   // intrinsics, nearest pixel) seen from T_world_cam and updates them with update_voxel().
@@ -119,19 +120,25 @@ class TsdfVolume {
   std::size_t memory_bytes() const noexcept { return voxels_.size() * sizeof(Voxel) + block_flags_.size(); }
 
  private:
+  // Bricked layout: the voxels of each block are contiguous (2 KB, x fastest inside), blocks in
+  // x, y, z order, so that integrating a block or marching a ray through it stays in a few
+  // cache lines instead of touching a row of the whole volume per voxel row.
   std::size_t index(int i, int j, int k) const noexcept {
-    const auto n = static_cast<std::size_t>(cfg_.resolution);
-    return (static_cast<std::size_t>(k) * n + static_cast<std::size_t>(j)) * n + static_cast<std::size_t>(i);
+    constexpr int s = 3, m = kBlockVoxels - 1;  // kBlockVoxels == 1 << s
+    const auto nb = static_cast<std::size_t>(blocks_);
+    const std::size_t block = (static_cast<std::size_t>(k >> s) * nb + static_cast<std::size_t>(j >> s)) * nb +
+                              static_cast<std::size_t>(i >> s);
+    return block * (kBlockVoxels * kBlockVoxels * kBlockVoxels) +
+           static_cast<std::size_t>((((k & m) << s) + (j & m)) << s) + static_cast<std::size_t>(i & m);
   }
   // The 8 TSDF values of the cell holding p_world (x fastest) and p's position in it.
   bool cell(const Vec3f& p_world, std::uint16_t min_weight, std::array<float, 8>& c, Vec3f& frac) const noexcept;
   // Updates voxels i0..i1-1 of row (j, k); returns whether one of them is now near a surface.
   bool integrate_row(int i0, int i1, int j, int k, std::span<const float> depth_m, const LevelIntrinsics& li,
                      const Pose& T_cam_world, int& updated) noexcept;
-  // Whether block (bi, bj, bk) can hold a voxel of the band; z_limit: the depth beyond which
-  // none of its voxels can be updated.
-  bool block_in_band(int bi, int bj, int bk, const LevelIntrinsics& li, const Pose& T_cam_world,
-                     const DepthTiles& tiles, float& z_limit) const noexcept;
+  // Whether the voxels [i0, i0 + size) x [j0, ...) x [k0, ...) can hold one of the band.
+  bool box_in_band(int i0, int j0, int k0, int size, const LevelIntrinsics& li, const Pose& T_cam_world,
+                   const DepthTiles& tiles) const noexcept;
 
   VolumeConfig cfg_;
   float voxel_size_;
