@@ -11,7 +11,7 @@
 namespace fm {
 namespace {
 
-using Mask = std::vector<std::uint8_t>;  // per face: 1 = kept (observed)
+using Mask = std::vector<std::uint8_t>;  // per face: 1 = kept (observed), 0 = not, 2 = another surface
 
 // Per-vertex sample density (points per m^2), smoothed over mesh neighbours.
 std::vector<double> vertex_density(const TriMesh& mesh, const MeshTopology& topo, const PointGrid& grid,
@@ -79,6 +79,23 @@ std::int32_t largest(const std::vector<double>& area) {
   return best;
 }
 
+// Poisson may close more than one surface (a small bubble around stray samples inside the head):
+// only the connected surface holding the largest observed area is the face. Every face of the
+// other surfaces gets mask 2, which neither the islands nor the hole filling below touch, so an
+// unobserved bubble is not mistaken for a hole to fill.
+void exclude_minor_surfaces(const TriMesh& mesh, const MeshTopology& topo, Mask& mask) {
+  std::vector<double> area;
+  const auto surface = components(mesh, topo, Mask(mesh.num_faces(), 1), 1, area);
+  std::vector<double> observed(area.size(), 0.0);
+  for (std::size_t f = 0; f < mask.size(); ++f) {
+    if (mask[f] == 1) observed[ix(surface[f])] += face_area(mesh, static_cast<FaceId>(f));
+  }
+  const std::int32_t main = largest(observed);
+  for (std::size_t f = 0; f < mask.size(); ++f) {
+    if (surface[f] != main) mask[f] = 2;
+  }
+}
+
 // Keeps only the largest component of faces with mask == value; the others get the other value.
 bool keep_largest(const TriMesh& mesh, const MeshTopology& topo, Mask& mask, std::uint8_t value) {
   std::vector<double> area;
@@ -105,12 +122,12 @@ bool split_pinched_vertex(const MeshTopology& topo, VertexId v, Mask& mask) {
     return i;
   };
   for (std::size_t i = 0; i < vf.size(); ++i) {
-    if (mask[ix(vf[i])] == 0) continue;
+    if (mask[ix(vf[i])] != 1) continue;
     for (EdgeId e : topo.face_edges(vf[i])) {
       const Edge& edge = topo.edges()[ix(e)];
       if (edge.v0 != v && edge.v1 != v) continue;
       const FaceId g = other_face(edge, vf[i]);
-      if (g < 0 || mask[ix(g)] == 0) continue;
+      if (g < 0 || mask[ix(g)] != 1) continue;
       const auto j = static_cast<std::size_t>(std::lower_bound(vf.begin(), vf.end(), g) - vf.begin());
       root[ix(find(static_cast<std::int32_t>(i)))] = find(static_cast<std::int32_t>(j));
     }
@@ -118,12 +135,12 @@ bool split_pinched_vertex(const MeshTopology& topo, VertexId v, Mask& mask) {
   std::vector<std::int32_t> size(vf.size(), 0);
   std::int32_t fans = 0;
   for (std::size_t i = 0; i < vf.size(); ++i) {
-    if (mask[ix(vf[i])] != 0 && size[ix(find(static_cast<std::int32_t>(i)))]++ == 0) ++fans;
+    if (mask[ix(vf[i])] == 1 && size[ix(find(static_cast<std::int32_t>(i)))]++ == 0) ++fans;
   }
   if (fans <= 1) return false;
   const auto best = static_cast<std::int32_t>(std::max_element(size.begin(), size.end()) - size.begin());
   for (std::size_t i = 0; i < vf.size(); ++i) {
-    if (mask[ix(vf[i])] != 0 && find(static_cast<std::int32_t>(i)) != best) mask[ix(vf[i])] = 0;
+    if (mask[ix(vf[i])] == 1 && find(static_cast<std::int32_t>(i)) != best) mask[ix(vf[i])] = 0;
   }
   return true;
 }
@@ -139,7 +156,7 @@ bool split_pinched_vertices(const TriMesh& mesh, const MeshTopology& topo, Mask&
 TriMesh extract(const TriMesh& mesh, const Mask& mask) {
   std::vector<VertexId> remap(mesh.num_vertices(), -1);
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
-    if (mask[f] == 0) continue;
+    if (mask[f] != 1) continue;
     for (VertexId v : mesh.faces[f]) remap[ix(v)] = 0;
   }
   TriMesh out;
@@ -149,7 +166,7 @@ TriMesh extract(const TriMesh& mesh, const Mask& mask) {
     out.vertices.push_back(mesh.vertices[v]);
   }
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
-    if (mask[f] == 0) continue;
+    if (mask[f] != 1) continue;
     const Face& t = mesh.faces[f];
     out.faces.push_back(Face{remap[ix(t[0])], remap[ix(t[1])], remap[ix(t[2])]});
   }
@@ -178,6 +195,7 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
     any |= mask[f] != 0;
   }
   if (!any) return make_error(ErrorCode::kNotFound, "trim: no face has enough samples nearby");
+  exclude_minor_surfaces(closed, topo, mask);
   bool converged = false;
   for (std::int32_t round = 0; round < params.max_cleanup_rounds && !converged; ++round) {
     keep_largest(closed, topo, mask, 1);         // islands go

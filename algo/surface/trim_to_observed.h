@@ -5,7 +5,9 @@
 //
 // Method: per output vertex the sample density = #input points within density_radius_m / (pi r^2),
 // smoothed over the mesh neighbours; a face is observed when the mean density of its corners is at
-// least min_density_ratio x the median density at the samples themselves. Clean-up, repeated until
+// least min_density_ratio x the median density at the samples themselves. Only the connected
+// Poisson surface with the most observed area is kept (stray samples can close small bubbles of
+// their own). Clean-up, repeated until
 // nothing changes: keep the largest observed component (islands go), re-add every unobserved
 // region except the largest one (inner holes are filled with the Poisson surface itself, which is
 // the best available guess there), and split pinched vertices (two fans) by dropping all fans but

@@ -1,6 +1,8 @@
 #include "algo/surface/trim_to_observed.h"
 
+#include <array>
 #include <cstdio>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -69,6 +71,36 @@ TEST(TrimToObserved, FrontOfHeadGivesCleanFaceMesh) {
   std::printf("%zu samples, h %.2f mm, closed %zu V, trimmed %zu V, face mean %.3f mm (%d vertices)\n", s.pts.size(),
               st->cell_m * 1e3, closed.num_vertices(), trimmed->num_vertices(), sum / n * 1e3, n);
   EXPECT_LT(sum / n, 0.5e-3);
+}
+
+// Poisson can close a second, small surface around stray samples (seen on reconstructions): an
+// unobserved bubble inside the head must not come back as a "hole" to fill.
+TEST(TrimToObserved, AnUnobservedSecondSurfaceIsDropped) {
+  const FrontScan& s = front_scan();
+  PoissonConfig cfg;
+  cfg.max_resolution = 64;
+  cfg.max_points = s.pts.size();
+  PoissonReconstructor rec(cfg);
+  TriMesh mesh;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, mesh);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  // An octahedron of radius 5 mm at the head centre, far from every sample, outward faces.
+  const auto base = static_cast<VertexId>(mesh.num_vertices());
+  const double r = 0.005;
+  for (const Vec3& d : {Vec3(r, 0, 0), Vec3(-r, 0, 0), Vec3(0, r, 0), Vec3(0, -r, 0), Vec3(0, 0, r), Vec3(0, 0, -r)}) {
+    mesh.vertices.push_back(d);
+  }
+  for (const auto& f : std::vector<std::array<int, 3>>{{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                                                       {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}}) {
+    mesh.faces.push_back(Face{base + f[0], base + f[1], base + f[2]});
+  }
+  TrimParams tp;
+  tp.density_radius_m = 2.0 * st->cell_m;
+  auto trimmed = trim_to_observed(mesh, s.pts, tp);
+  ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
+  const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
+  EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
+  for (const Vec3& v : trimmed->vertices) EXPECT_GT(v.norm(), 2.0 * r);
 }
 
 TEST(TrimToObserved, ClosedSphereWithoutSamplesIsAnError) {
