@@ -3,7 +3,9 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 namespace fm::recon {
@@ -31,11 +33,20 @@ inline std::int16_t encode_tsdf(float f) noexcept {
 // touched (occluded: nothing is known there). Running weighted average with unit weight per
 // observation, weight capped at max_w so that the model can follow slow changes.
 // Returns true if the voxel was updated.
+// 1 / (w + 1) for the usual weights: the running average multiplies instead of dividing (this
+// runs per voxel); computed at compile time, so every platform uses the same values.
+inline constexpr std::array<float, 256> kInvWeightPlusOne = [] {
+  std::array<float, 256> t{};
+  for (std::size_t w = 0; w < t.size(); ++w) t[w] = 1.0f / (static_cast<float>(w) + 1.0f);
+  return t;
+}();
+
 inline bool update_voxel(Voxel& v, float sdf_m, float trunc_m, std::uint16_t max_w) noexcept {
   if (sdf_m < -trunc_m) return false;
   const float f = std::min(1.0f, sdf_m / trunc_m);
   const float w = static_cast<float>(v.weight);
-  const float fused = (voxel_tsdf(v) * w + f) / (w + 1.0f);
+  const float inv = v.weight < kInvWeightPlusOne.size() ? kInvWeightPlusOne[v.weight] : 1.0f / (w + 1.0f);
+  const float fused = (voxel_tsdf(v) * w + f) * inv;
   v.tsdf = encode_tsdf(fused);
   v.weight = static_cast<std::uint16_t>(std::min<int>(v.weight + 1, max_w));
   return true;
