@@ -1,0 +1,83 @@
+// Fitting the face shape model to a scan (the paper's section 3.1.5): the landmarks of the
+// fitted model, projected onto the scan, label the mesh with no manual step.
+//
+// Method (active shape model fitting with an ICP-like alternation, Cootes et al. 1995; Blanz &
+// Vetter 1999 for the MAP shape step): the model instance x_i = s R (mean_i + W_i b) + t is
+// matched to the closest points c_i of the scan; pairs on the scan's boundary faces (the scan is
+// partial: face and neck only) or beyond a distance that shrinks with the residual are dropped,
+// and of the rest only the closest `trim_keep` share is used (trimmed ICP, Chetverikov et al.
+// 2002). Then, in turn: the pose (similarity: a linearised point-to-plane step with a small
+// point-to-point term) and the shape b, the MAP estimate under the PCA prior
+// (W'MW + sigma^2 Lambda^-1) b = W'M e, with b_k clamped to +-max_b_sd sd. Coarse to fine: few
+// points and modes first, then more (FitLevel). The initial pose: s = 1, a small grid of pitch
+// and yaw angles, each placing the model's nose tip on the scan's most anterior point in that
+// direction, refined by a few pose-only iterations; the candidate with the most close pairs wins.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "algo/core/result.h"
+#include "algo/mesh/tri_mesh.h"
+#include "algo/ssm/shape_model.h"
+#include "algo/ssm/similarity.h"
+
+namespace fm::ssm {
+
+struct FitLevel {
+  std::int32_t points = 0;      // model surface points used (0 = all)
+  std::int32_t modes = 0;       // shape modes estimated (0 = pose only; beyond K = all)
+  std::int32_t iterations = 0;
+};
+
+struct FitParams {
+  std::vector<FitLevel> levels{{400, 0, 6}, {800, 6, 8}, {1600, 15, 8}, {0, 1000, 8}};
+  std::vector<double> initial_pitch_deg{-20.0, -10.0, 0.0, 10.0, 20.0};
+  std::vector<double> initial_yaw_deg{-15.0, 0.0, 15.0};
+  std::int32_t initial_points = 300;
+  std::int32_t initial_iterations = 6;
+  double initial_max_distance_m = 0.02;   // pairs beyond this are rejected at the start
+  double min_max_distance_m = 0.004;      // the rejection distance shrinks to max(this, 3 rms)
+  double trim_keep = 0.85;                // share of the surviving pairs used (the closest ones)
+  double point_to_point_weight = 0.1;     // metric n n' + w I (pure point-to-plane slides)
+  double noise_sigma_m = 0.0015;          // scan noise + model error per point: the prior's weight
+  double max_b_sd = 3.0;                  // |b_k| <= max_b_sd sqrt(lambda_k)
+  double inlier_distance_m = 0.004;       // final pairs closer than this count as inliers
+  double landmark_max_projection_m = 0.01;  // a fitted landmark farther from the scan is not projected
+  double confidence_radius_m = 0.02;      // model points this close to a landmark vouch for it
+  // Anatomical refinement (the definitions the model was trained with): the nose tip is the
+  // most anterior scan point (along the fitted model's +z) within nose_search_radius_m of the
+  // fitted nose tip; the chin (pogonion) the most anterior scan point within
+  // chin_search_radius_m of the fitted chin and within midline_halfwidth_m of the mid-sagittal
+  // plane (through the fitted eyes' midpoint, normal = the model's +x). Off: plain projection.
+  bool refine_nose_and_chin = true;
+  double nose_search_radius_m = 0.015;
+  double chin_search_radius_m = 0.01;
+  double midline_halfwidth_m = 0.002;
+};
+
+struct ShapeFit {
+  Similarity T_target_model;              // x_target = s R x_model + t
+  Eigen::VectorXd b;                      // K (modes beyond the last level are 0)
+  double rms_m = 0.0;                     // rms distance of the final trimmed pairs
+  double inlier_share = 0.0;              // model surface points with a non-boundary pair < inlier_distance
+  std::int32_t iterations = 0;
+  FaceLandmarks on_model;                 // the fitted model's landmarks, target frame
+  FaceLandmarks on_target;                // eyes: the closest target point; nose and chin refined (see FitParams)
+  std::array<double, 4> projection_distance_m{};  // |on_model - on_target|
+  std::array<bool, 4> projected{};        // false: farther than landmark_max_projection_m
+  // Per landmark in [0, 1]: share of the model points within confidence_radius_m that are
+  // inliers x exp(-(local rms / 2 mm)^2 / 2) x exp(-(projection distance / 3 mm)^2 / 2).
+  std::array<double, 4> confidence{};
+};
+
+// Pre: validate_shape_model(model) passed. target: a triangle mesh in metres, roughly in the
+// model's frame orientation (+y up, +z out of the face within about +-25 deg pitch and +-20 deg
+// yaw of a candidate), any position. Errors: kInvalidArgument (target without faces, bad
+// params), kNumerical (fewer than 30 pairs in some iteration: the target is not a face or is
+// far from the model). Allocates (a triangle grid and the topology of the target).
+// Cost O(F) + sum over iterations of points x local triangles. Deterministic. Thread-safe.
+Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params = {});
+
+}  // namespace fm::ssm
