@@ -87,3 +87,8 @@ fm_add_test(fm_test_recon
   SOURCES algo/recon/preprocess_test.cpp algo/recon/tsdf_volume_test.cpp algo/recon/raycast_test.cpp
           algo/recon/icp_test.cpp algo/recon/reconstructor_test.cpp algo/recon/recon_scenes.cpp
   LIBS fm_algo_recon fm_sim LABELS algo)
+
+fm_add_test(fm_test_ssm
+  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
+  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo)
+target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

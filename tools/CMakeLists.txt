@@ -1,11 +1,20 @@
 # The offline CLI. Commands live in cmd_*.cpp; main.cpp only wires CLI11 to them.
 add_library(fm_tools_lib STATIC cmd_features.cpp cmd_demo.cpp measurement_report.cpp
   cmd_study.cpp csv_table.cpp study_report.cpp
-  cmd_simulate.cpp cmd_head.cpp head_options.cpp cmd_reconstruct.cpp cmd_compare.cpp pipeline_steps.cpp)
+  cmd_simulate.cpp cmd_head.cpp head_options.cpp cmd_reconstruct.cpp cmd_compare.cpp pipeline_steps.cpp
+  landmark_steps.cpp cmd_ssm.cpp cmd_scan.cpp cmd_landmark_study.cpp)
 target_include_directories(fm_tools_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(fm_tools_lib
-  PUBLIC fm_algo_features fm_algo_stats fm_storage_files fm_sim fm_drv_depth fm_algo_recon fm_algo_surface nlohmann_json::nlohmann_json CLI11::CLI11
+  PUBLIC fm_algo_features fm_algo_stats fm_storage_files fm_sim fm_drv_depth fm_algo_recon fm_algo_surface fm_algo_ssm nlohmann_json::nlohmann_json CLI11::CLI11
   PRIVATE fm_warnings)
 
 add_executable(facemorph main.cpp)
 target_link_libraries(facemorph PRIVATE fm_tools_lib fm_warnings)
+
+# The face shape model (issue 7), built by `facemorph ssm-build` (data/ssm/README.md) and
+# committed; the CLI finds it next to its binary, or in share/facemorph when installed.
+set(FM_SHAPE_MODEL ${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm)
+if(EXISTS ${FM_SHAPE_MODEL})
+  configure_file(${FM_SHAPE_MODEL} ${CMAKE_CURRENT_BINARY_DIR}/face_model.fmssm COPYONLY)
+  install(FILES ${FM_SHAPE_MODEL} DESTINATION share/facemorph)
+endif()

@@ -22,5 +22,9 @@ void add_simulate_command(CLI::App& app, Runner& chosen);
 void add_head_command(CLI::App& app, Runner& chosen);
 void add_reconstruct_command(CLI::App& app, Runner& chosen);
 void add_compare_command(CLI::App& app, Runner& chosen);
+void add_ssm_build_command(CLI::App& app, Runner& chosen);
+void add_landmarks_command(CLI::App& app, Runner& chosen);
+void add_scan_command(CLI::App& app, Runner& chosen);
+void add_landmark_study_command(CLI::App& app, Runner& chosen);
 
 }  // namespace fm::tools

@@ -16,6 +16,10 @@ int main(int argc, char** argv) {
     fm::tools::add_head_command(app, chosen);
     fm::tools::add_reconstruct_command(app, chosen);
     fm::tools::add_compare_command(app, chosen);
+    fm::tools::add_ssm_build_command(app, chosen);
+    fm::tools::add_landmarks_command(app, chosen);
+    fm::tools::add_scan_command(app, chosen);
+    fm::tools::add_landmark_study_command(app, chosen);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

@@ -5,11 +5,12 @@
 #include <numbers>
 #include <numeric>
 #include <string>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
-#include "algo/mesh/mesh_topology.h"
 #include "algo/surface/triangle_grid.h"
 
 namespace fm::ssm {
@@ -26,12 +27,33 @@ class Fitter {
  public:
   Fitter(const ShapeModel& m, const TriMesh& target, const FitParams& p)
       : m_(m), target_(target), p_(p), grid_(target), b_(Eigen::VectorXd::Zero(m.num_modes())) {
-    const MeshTopology topo(target);
+    // Boundary edges: the (min, max) vertex pairs that occur once among the face edges.
+    std::vector<std::uint64_t> edges;
+    edges.reserve(3 * target.num_faces());
+    auto key = [](VertexId a, VertexId b) {
+      return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(std::min(a, b))) << 32) |
+             static_cast<std::uint32_t>(std::max(a, b));
+    };
+    for (const Face& t : target.faces) {
+      for (int k = 0; k < 3; ++k) edges.push_back(key(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)]));
+    }
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::uint8_t> boundary_vertex(target.num_vertices(), 0);
+    for (std::size_t i = 0; i < edges.size();) {
+      std::size_t j = i + 1;
+      while (j < edges.size() && edges[j] == edges[i]) ++j;
+      if (j - i == 1) {
+        boundary_vertex[edges[i] >> 32] = 1;
+        boundary_vertex[edges[i] & 0xffffffffu] = 1;
+      }
+      i = j;
+    }
+    auto on_boundary = [&](VertexId v) { return boundary_vertex[ix(v)] != 0; };
     boundary_face_.resize(target.num_faces());
     normal_.assign(target.num_vertices(), Vec3::Zero());
     for (std::size_t f = 0; f < target.num_faces(); ++f) {
       const Face& t = target.faces[f];
-      boundary_face_[f] = topo.is_boundary_vertex(t[0]) || topo.is_boundary_vertex(t[1]) || topo.is_boundary_vertex(t[2]);
+      boundary_face_[f] = on_boundary(t[0]) || on_boundary(t[1]) || on_boundary(t[2]);
       const Vec3 n = (target.vertices[ix(t[1])] - target.vertices[ix(t[0])])
                          .cross(target.vertices[ix(t[2])] - target.vertices[ix(t[0])]);  // area-weighted
       for (VertexId v : t) normal_[ix(v)] += n;
@@ -254,10 +276,7 @@ class Fitter {
                                                        " model points found the mesh (not a face, or too far off)");
         }
         pose_step(true);
-        if (level.modes > 0) {
-          match(pts, max_d, true);
-          if (pairs_.size() >= 30) shape_step(level.modes);
-        }
+        shape_step(level.modes);  // same pairs: the pose step moved the model by less than their spacing
         max_d = std::clamp(3.0 * rms(), p_.min_max_distance_m, p_.initial_max_distance_m);
         ++iterations_;
       }
@@ -287,7 +306,7 @@ class Fitter {
     for (std::size_t j = 0; j < 4; ++j) {
       on_model[j] = T_.apply(lm[j]);
       ClosestPoint cp;
-      out.projected[j] = grid_.closest_point(on_model[j], p_.landmark_max_projection_m, cp);
+      out.projected[j] = grid_.closest_point(on_model[j], p_.landmark_max_projection_m, cp);  // model landmark -> surface
       on_target[j] = out.projected[j] ? cp.position : on_model[j];
       out.projection_distance_m[j] = (on_target[j] - on_model[j]).norm();
       std::int32_t near = 0, good = 0;
@@ -303,12 +322,14 @@ class Fitter {
       const double share = near > 0 ? static_cast<double>(good) / near : 0.0;
       const double local_rms = good > 0 ? std::sqrt(s2 / good) : p_.inlier_distance_m;
       const double dp = out.projected[j] ? out.projection_distance_m[j] : p_.landmark_max_projection_m;
+      if (std::getenv("FM_DEBUG_FIT")) std::fprintf(stderr, "lm %zu near %d good %d rms %g dp %g\n", j, near, good, local_rms, dp);
       out.confidence[j] = share * std::exp(-0.5 * std::pow(local_rms / 0.002, 2)) * std::exp(-0.5 * std::pow(dp / 0.003, 2));
     }
     if (p_.refine_nose_and_chin) {
       const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX();
       const Vec3 mid = 0.5 * (on_model[0] + on_model[1]);
       refine(on_model[2], p_.nose_search_radius_m, z, nullptr, mid, on_target[2]);
+
       refine(on_model[3], p_.chin_search_radius_m, z, &x, mid, on_target[3]);
     }
     out.on_model = {on_model[0], on_model[1], on_model[2], on_model[3]};

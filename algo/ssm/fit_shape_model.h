@@ -32,16 +32,16 @@ struct FitLevel {
 };
 
 struct FitParams {
-  std::vector<FitLevel> levels{{400, 0, 6}, {800, 6, 8}, {1600, 15, 8}, {0, 1000, 8}};
+  std::vector<FitLevel> levels{{400, 0, 5}, {800, 6, 6}, {1600, 15, 6}, {0, 1000, 4}};
   std::vector<double> initial_pitch_deg{-20.0, -10.0, 0.0, 10.0, 20.0};
-  std::vector<double> initial_yaw_deg{-15.0, 0.0, 15.0};
-  std::int32_t initial_points = 300;
-  std::int32_t initial_iterations = 6;
+  std::vector<double> initial_yaw_deg{0.0};
+  std::int32_t initial_points = 200;
+  std::int32_t initial_iterations = 5;
   double initial_max_distance_m = 0.02;   // pairs beyond this are rejected at the start
-  double min_max_distance_m = 0.004;      // the rejection distance shrinks to max(this, 3 rms)
-  double trim_keep = 0.85;                // share of the surviving pairs used (the closest ones)
+  double min_max_distance_m = 0.008;      // the rejection distance shrinks to max(this, 3 rms)
+  double trim_keep = 0.95;                // share of the surviving pairs used (the closest ones)
   double point_to_point_weight = 0.1;     // metric n n' + w I (pure point-to-plane slides)
-  double noise_sigma_m = 0.0015;          // scan noise + model error per point: the prior's weight
+  double noise_sigma_m = 0.0004;          // scan noise + model error per point: the prior's weight
   double max_b_sd = 3.0;                  // |b_k| <= max_b_sd sqrt(lambda_k)
   double inlier_distance_m = 0.004;       // final pairs closer than this count as inliers
   double landmark_max_projection_m = 0.01;  // a fitted landmark farther from the scan is not projected
@@ -51,6 +51,8 @@ struct FitParams {
   // fitted nose tip; the chin (pogonion) the most anterior scan point within
   // chin_search_radius_m of the fitted chin and within midline_halfwidth_m of the mid-sagittal
   // plane (through the fitted eyes' midpoint, normal = the model's +x). Off: plain projection.
+  // (The eyes are not refined this way: the eyelid's most anterior point lies 3-6 mm off the
+  // point in front of the eyeball centre; their projection is better.)
   bool refine_nose_and_chin = true;
   double nose_search_radius_m = 0.015;
   double chin_search_radius_m = 0.01;
@@ -65,7 +67,7 @@ struct ShapeFit {
   std::int32_t iterations = 0;
   FaceLandmarks on_model;                 // the fitted model's landmarks, target frame
   FaceLandmarks on_target;                // eyes: the closest target point; nose and chin refined (see FitParams)
-  std::array<double, 4> projection_distance_m{};  // |on_model - on_target|
+  std::array<double, 4> projection_distance_m{};  // on_model to the closest target point
   std::array<bool, 4> projected{};        // false: farther than landmark_max_projection_m
   // Per landmark in [0, 1]: share of the model points within confidence_radius_m that are
   // inliers x exp(-(local rms / 2 mm)^2 / 2) x exp(-(projection distance / 3 mm)^2 / 2).
@@ -73,8 +75,8 @@ struct ShapeFit {
 };
 
 // Pre: validate_shape_model(model) passed. target: a triangle mesh in metres, roughly in the
-// model's frame orientation (+y up, +z out of the face within about +-25 deg pitch and +-20 deg
-// yaw of a candidate), any position. Errors: kInvalidArgument (target without faces, bad
+// model's frame orientation (+y up, +z out of the face within about +-25 deg pitch of a
+// candidate and +-15 deg yaw), any position. Errors: kInvalidArgument (target without faces, bad
 // params), kNumerical (fewer than 30 pairs in some iteration: the target is not a face or is
 // far from the model). Allocates (a triangle grid and the topology of the target).
 // Cost O(F) + sum over iterations of points x local triangles. Deterministic. Thread-safe.

@@ -49,7 +49,7 @@ struct ShapeModelParams {
   // Region on the first training mesh: vertices within region_radius_factor x D_eye of its nose
   // tip whose normal has a z component above min_normal_z (+z out of the face), which keeps the
   // face, the jaw and the front of the neck and drops the ears and the back of the head.
-  double region_radius_factor = 2.0;
+  double region_radius_factor = 1.6;
   double min_normal_z = -0.5;
   double subsample_cell_m = 0.004;   // one model point per cube of this size (the vertex nearest its centre)
   std::int32_t max_modes = 30;
