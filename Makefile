@@ -79,6 +79,7 @@ test: test-host test-asan cross-test
 
 bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features
+	$(BUILD_DIR)/tests/bench/fm_bench_landmarks
 
 clean:
 	rm -rf build

@@ -45,7 +45,7 @@ fm_add_test(fm_test_features
           algo/features/geodesic_isoline_test.cpp algo/features/face_measurements_test.cpp
   LIBS fm_algo_features fm_sim LABELS algo)
 fm_add_test(fm_test_storage_files
-  SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp
+  SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp storage/shape_model_file_test.cpp
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp

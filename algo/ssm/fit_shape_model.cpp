@@ -201,21 +201,33 @@ class Fitter {
     return best;
   }
 
-  // The most anterior (along `dir`) target vertex within radius of `centre`, optionally within
-  // midline_halfwidth of the plane through `mid` with normal *plane_normal. Unchanged if none.
+  // Hill climb to the local maximum of `dir` on the target: from `centre`, repeatedly the most
+  // anterior vertex within step_m of the current point (and within midline_halfwidth of the
+  // plane through `mid` with normal *plane_normal, if given), never farther than radius from
+  // `centre`. A local maximum, not the ball's global one: from the chin it cannot jump to the
+  // lower lip across the labiomental fold. Unchanged if no vertex qualifies.
   void refine(const Vec3& centre, double radius, const Vec3& dir, const Vec3* plane_normal, const Vec3& mid, Vec3& out) const {
-    double best = -1e300;
-    bool found = false;
-    for (const Vec3& v : target_.vertices) {
-      if ((v - centre).squaredNorm() > radius * radius) continue;
-      if (plane_normal != nullptr && std::abs(plane_normal->dot(v - mid)) > p_.midline_halfwidth_m) continue;
-      if (dir.dot(v) > best) {
-        best = dir.dot(v);
-        out = v;
-        found = true;
+    const double step = 0.003;
+    Vec3 cur = centre;
+    double cur_v = -1e300;
+    for (int it = 0; it < 20; ++it) {
+      bool moved = false;
+      Vec3 best = cur;
+      double best_v = cur_v;
+      for (const Vec3& v : target_.vertices) {
+        if ((v - cur).squaredNorm() > step * step || (v - centre).squaredNorm() > radius * radius) continue;
+        if (plane_normal != nullptr && std::abs(plane_normal->dot(v - mid)) > p_.midline_halfwidth_m) continue;
+        if (dir.dot(v) > best_v) {
+          best_v = dir.dot(v);
+          best = v;
+          moved = true;
+        }
       }
+      if (!moved) break;
+      cur = best;
+      cur_v = best_v;
+      out = cur;
     }
-    (void)found;
   }
 
   std::size_t count_within(double d) const {

@@ -1,2 +1,5 @@
 add_executable(fm_bench_features bench_features.cpp)
 target_link_libraries(fm_bench_features PRIVATE fm_algo_features fm_sim benchmark::benchmark fm_warnings)
+add_executable(fm_bench_landmarks bench_landmarks.cpp)
+target_link_libraries(fm_bench_landmarks PRIVATE fm_algo_ssm fm_storage_files fm_sim benchmark::benchmark fm_warnings)
+target_compile_definitions(fm_bench_landmarks PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

@@ -12,3 +12,6 @@ set_tests_properties(cli.simulate PROPERTIES LABELS tools)
 add_test(NAME cli.reconstruct COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_reconstruct_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.reconstruct PROPERTIES LABELS tools)
+add_test(NAME cli.landmarks COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_landmarks_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.landmarks PROPERTIES LABELS tools)
