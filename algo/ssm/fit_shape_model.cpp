@@ -5,8 +5,6 @@
 #include <numbers>
 #include <numeric>
 #include <string>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -334,7 +332,6 @@ class Fitter {
       const double share = near > 0 ? static_cast<double>(good) / near : 0.0;
       const double local_rms = good > 0 ? std::sqrt(s2 / good) : p_.inlier_distance_m;
       const double dp = out.projected[j] ? out.projection_distance_m[j] : p_.landmark_max_projection_m;
-      if (std::getenv("FM_DEBUG_FIT")) std::fprintf(stderr, "lm %zu near %d good %d rms %g dp %g\n", j, near, good, local_rms, dp);
       out.confidence[j] = share * std::exp(-0.5 * std::pow(local_rms / 0.002, 2)) * std::exp(-0.5 * std::pow(dp / 0.003, 2));
     }
     if (p_.refine_nose_and_chin) {
