@@ -305,8 +305,15 @@ class Fitter {
       inlier[ix(q.point)] = 1;
       dist[ix(q.point)] = q.distance;
     }
-    match(all, std::max(p_.min_max_distance_m, p_.inlier_distance_m), true);
-    out.rms_m = rms();
+    // rms of the closest trim_keep share of the inlier pairs (the same pairs: one query pass).
+    std::vector<double> d2;
+    d2.reserve(pairs_.size());
+    for (const Pair& q : pairs_) d2.push_back(q.distance * q.distance);
+    std::sort(d2.begin(), d2.end());
+    const auto keep = static_cast<std::size_t>(std::ceil(p_.trim_keep * static_cast<double>(d2.size())));
+    double s2 = 0.0;
+    for (std::size_t k = 0; k < keep; ++k) s2 += d2[k];
+    out.rms_m = keep > 0 ? std::sqrt(s2 / static_cast<double>(keep)) : 0.0;
     out.T_target_model = T_;
     out.b = b_;
     out.iterations = iterations_;
@@ -320,17 +327,17 @@ class Fitter {
       on_target[j] = out.projected[j] ? cp.position : on_model[j];
       out.projection_distance_m[j] = (on_target[j] - on_model[j]).norm();
       std::int32_t near = 0, good = 0;
-      double s2 = 0.0;
+      double local2 = 0.0;
       for (std::int32_t i : all) {
         if ((model_point(i) - lm[j]).norm() > p_.confidence_radius_m) continue;
         ++near;
         if (inlier[ix(i)]) {
           ++good;
-          s2 += dist[ix(i)] * dist[ix(i)];
+          local2 += dist[ix(i)] * dist[ix(i)];
         }
       }
       const double share = near > 0 ? static_cast<double>(good) / near : 0.0;
-      const double local_rms = good > 0 ? std::sqrt(s2 / good) : p_.inlier_distance_m;
+      const double local_rms = good > 0 ? std::sqrt(local2 / good) : p_.inlier_distance_m;
       const double dp = out.projected[j] ? out.projection_distance_m[j] : p_.landmark_max_projection_m;
       out.confidence[j] = share * std::exp(-0.5 * std::pow(local_rms / 0.002, 2)) * std::exp(-0.5 * std::pow(dp / 0.003, 2));
     }

@@ -32,7 +32,7 @@ struct FitLevel {
 };
 
 struct FitParams {
-  std::vector<FitLevel> levels{{400, 0, 5}, {800, 6, 6}, {1600, 15, 6}, {0, 1000, 4}};
+  std::vector<FitLevel> levels{{400, 0, 5}, {800, 6, 6}, {1600, 15, 5}, {0, 1000, 3}};
   std::vector<double> initial_pitch_deg{-20.0, -10.0, 0.0, 10.0, 20.0};
   std::vector<double> initial_yaw_deg{0.0};
   std::int32_t initial_points = 200;
@@ -62,7 +62,7 @@ struct FitParams {
 struct ShapeFit {
   Similarity T_target_model;              // x_target = s R x_model + t
   Eigen::VectorXd b;                      // K (modes beyond the last level are 0)
-  double rms_m = 0.0;                     // rms distance of the final trimmed pairs
+  double rms_m = 0.0;                     // rms distance of the closest trim_keep share of the final inlier pairs
   double inlier_share = 0.0;              // model surface points with a non-boundary pair < inlier_distance
   std::int32_t iterations = 0;
   FaceLandmarks on_model;                 // the fitted model's landmarks, target frame
