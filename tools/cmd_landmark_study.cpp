@@ -60,7 +60,8 @@ struct Row {
   std::array<double, 4> err_mm{};
   double ipd_err_mm = 0.0, norm_eye = 0.0, fit_ms = 0.0, after_ms = 0.0;
   bool measured = false;
-  std::array<double, 4> truth{}, scan{};
+  std::array<double, 4> truth{}, scan{}, scan_true_lm{};
+  bool measured_true_lm = false;
 };
 
 Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int i, std::mt19937& rng) {
@@ -113,6 +114,12 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int
   r.truth = normalised(*mt);
   r.measured = ms.ok();
   if (ms) r.scan = normalised(*ms);
+  // The reconstruction's own share of the disagreement: the true landmarks carried over to the
+  // scan by the same rigid alignment (x_scan = R' (x_true - t)), as `demo` does.
+  auto back = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a.transpose() * (x - cmp->t_ref_a); };
+  auto mc = scan_m.measure({back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)}, p);
+  r.measured_true_lm = mc.ok();
+  if (mc) r.scan_true_lm = normalised(*mc);
   const auto doubts = fit_doubts(*fit);
   char buf[1024];
   int n = std::snprintf(buf, sizeof buf, "%u,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.5f,%.1f,%.1f,%.3f,%.3f,%d",
@@ -120,8 +127,9 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int
                         d_true * 1e3, d_auto * 1e3, r.ipd_err_mm, r.norm_eye, fit_ms, r.after_ms, fit->rms_m * 1e3,
                         fit->inlier_share, doubts.empty() ? 1 : 0);
   for (std::size_t k = 0; k < 4; ++k) {
-    n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%s", r.truth[k],
-                       r.measured ? std::to_string(r.scan[k]).c_str() : "NA");
+    n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%s,%s", r.truth[k],
+                       r.measured ? std::to_string(r.scan[k]).c_str() : "NA",
+                       r.measured_true_lm ? std::to_string(r.scan_true_lm[k]).c_str() : "NA");
   }
   r.text = buf;
   return r;
@@ -136,7 +144,7 @@ int run_study(const StudyOptions& o) {
   std::mt19937 rng(o.seed_base);
   std::string csv = "seed,sex,fat,size,err_left_eye_mm,err_right_eye_mm,err_nose_tip_mm,err_chin_mm,ipd_true_mm,"
                     "ipd_scan_mm,ipd_err_mm,norm_eye_err,fit_ms,after_last_frame_ms,fit_rms_mm,inlier_share,trusted";
-  for (const char* m : kMeasures) csv += std::string(",") + m + "_true," + m + "_scan";
+  for (const char* m : kMeasures) csv += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
   csv += "\n";
   std::vector<Row> rows;
   for (int i = 0; i < o.subjects; ++i) {
@@ -172,19 +180,24 @@ int run_study(const StudyOptions& o) {
   j["normalised_eye_error"] = {{"mean", ne_sum / n}, {"max", ne_max}};
   j["fit_ms_max"] = fit_max;
   j["after_last_frame_ms_max"] = after_max;
-  for (std::size_t k = 0; k < 4; ++k) {
-    std::vector<std::array<double, 2>> pairs;
-    for (const Row& r : rows) {
-      if (r.measured) pairs.push_back({r.truth[k], r.scan[k]});
-    }
-    Eigen::MatrixXd m(static_cast<Eigen::Index>(pairs.size()), 2);
-    for (std::size_t i = 0; i < pairs.size(); ++i) m.row(static_cast<Eigen::Index>(i)) << pairs[i][0], pairs[i][1];
-    auto r = stats::icc(m);
-    if (r) {
-      const auto& f = (*r)[stats::IccType::kIcc2];
-      j["icc2_1"][kMeasures[k]] = {{"n", pairs.size()}, {"icc", f.value}, {"lower", f.lower}, {"upper", f.upper}};
-    } else {
-      j["icc2_1"][kMeasures[k]] = {{"n", pairs.size()}, {"error", r.error().message}};
+  // ICC(2,1): scan (automatic landmarks) vs truth, and scan with the true landmarks vs truth.
+  for (int variant = 0; variant < 2; ++variant) {
+    const char* key = variant == 0 ? "icc2_1" : "icc2_1_scan_with_true_landmarks";
+    for (std::size_t k = 0; k < 4; ++k) {
+      std::vector<std::array<double, 2>> pairs;
+      for (const Row& r : rows) {
+        if (variant == 0 && r.measured) pairs.push_back({r.truth[k], r.scan[k]});
+        if (variant == 1 && r.measured_true_lm) pairs.push_back({r.truth[k], r.scan_true_lm[k]});
+      }
+      Eigen::MatrixXd m(static_cast<Eigen::Index>(pairs.size()), 2);
+      for (std::size_t i = 0; i < pairs.size(); ++i) m.row(static_cast<Eigen::Index>(i)) << pairs[i][0], pairs[i][1];
+      auto r = stats::icc(m);
+      if (r) {
+        const auto& f = (*r)[stats::IccType::kIcc2];
+        j[key][kMeasures[k]] = {{"n", pairs.size()}, {"icc", f.value}, {"lower", f.lower}, {"upper", f.upper}};
+      } else {
+        j[key][kMeasures[k]] = {{"n", pairs.size()}, {"error", r.error().message}};
+      }
     }
   }
   std::printf("%s\n", j.dump(2).c_str());
