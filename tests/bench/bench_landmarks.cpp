@@ -15,6 +15,7 @@ namespace {
 struct Fixture {
   fm::ssm::ShapeModel model;
   fm::TriMesh scan;
+  fm::TriMesh full_head;  // 75 623 vertices, ~151k faces: larger than a reconstruction (~124k faces)
 };
 
 const Fixture& fixture() {
@@ -30,6 +31,7 @@ const Fixture& fixture() {
     p.identity_seed = 3;
     p.fat = 0.5;
     const fm::sim::GeneratedHead h = fm::sim::generate_head(p);
+    out.full_head = h.mesh;
     const double r = 1.8 * (h.landmarks.left_eye - h.landmarks.right_eye).norm();
     std::vector<std::int32_t> remap(h.mesh.num_vertices(), -1);
     for (const fm::Face& t : h.mesh.faces) {
@@ -64,7 +66,18 @@ void BM_FitShapeModel(benchmark::State& state) {
   state.counters["model_points"] = static_cast<double>(f.model.num_surface_points);
 }
 
+void BM_FitShapeModel_FullHead(benchmark::State& state) {
+  const Fixture& f = fixture();
+  for (auto _ : state) {
+    auto fit = fm::ssm::fit_shape_model(f.model, f.full_head);
+    if (!fit) state.SkipWithError(fit.error().message.c_str());
+    benchmark::DoNotOptimize(fit);
+  }
+  state.counters["scan_faces"] = static_cast<double>(f.full_head.num_faces());
+}
+
 BENCHMARK(BM_FitShapeModel)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitShapeModel_FullHead)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
