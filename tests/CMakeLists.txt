@@ -45,7 +45,7 @@ fm_add_test(fm_test_features
           algo/features/geodesic_isoline_test.cpp algo/features/face_measurements_test.cpp
   LIBS fm_algo_features fm_sim LABELS algo)
 fm_add_test(fm_test_storage_files
-  SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp
+  SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp storage/shape_model_file_test.cpp
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
@@ -90,3 +90,8 @@ fm_add_test(fm_test_recon
   SOURCES algo/recon/preprocess_test.cpp algo/recon/tsdf_volume_test.cpp algo/recon/raycast_test.cpp
           algo/recon/icp_test.cpp algo/recon/reconstructor_test.cpp algo/recon/recon_scenes.cpp
   LIBS fm_algo_recon fm_sim LABELS algo)
+
+fm_add_test(fm_test_ssm
+  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
+  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo)
+target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

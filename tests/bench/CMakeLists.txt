@@ -3,3 +3,7 @@ target_link_libraries(fm_bench_features PRIVATE fm_algo_features fm_sim benchmar
 
 add_executable(fm_bench_recon bench_recon.cpp)
 target_link_libraries(fm_bench_recon PRIVATE fm_algo_recon fm_algo_surface fm_sim benchmark::benchmark fm_warnings)
+
+add_executable(fm_bench_landmarks bench_landmarks.cpp)
+target_link_libraries(fm_bench_landmarks PRIVATE fm_algo_ssm fm_storage_files fm_sim benchmark::benchmark fm_warnings)
+target_compile_definitions(fm_bench_landmarks PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
