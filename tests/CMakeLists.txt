@@ -83,8 +83,8 @@ endif()
 fm_add_test(fm_test_surface
   SOURCES algo/surface/poisson_reconstructor_test.cpp algo/surface/trim_to_observed_test.cpp
           algo/surface/compare_surfaces_test.cpp algo/surface/surface_timing_test.cpp
-          algo/surface/poisson_allocation_test.cpp
-  LIBS fm_algo_surface fm_algo_mesh fm_sim LABELS algo)
+          algo/surface/poisson_allocation_test.cpp algo/surface/smooth_mesh_test.cpp
+  LIBS fm_algo_surface fm_algo_mesh fm_sim fm_test_support LABELS algo)
 
 fm_add_test(fm_test_recon
   SOURCES algo/recon/preprocess_test.cpp algo/recon/tsdf_volume_test.cpp algo/recon/raycast_test.cpp

@@ -14,6 +14,7 @@
 #include "algo/mesh/mesh_checks.h"
 #include "algo/recon/reconstructor.h"
 #include "algo/surface/poisson_reconstructor.h"
+#include "algo/surface/smooth_mesh.h"
 #include "algo/surface/trim_to_observed.h"
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/preview.h"
@@ -261,6 +262,9 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   auto mesh = trim_to_observed(closed, points, TrimParams{});
   if (!mesh) return std::move(mesh).error();
   const double trim_ms = ms_since(t_trim);
+  const auto t_smooth = Clock::now();
+  smooth_taubin(*mesh);  // marching-tetrahedra facets inflate lengths and areas (smooth_mesh.h)
+  const double smooth_ms = ms_since(t_smooth);
   const MeshReport report = check_mesh(*mesh, MeshTopology(*mesh));
   ReconstructionRun run;
   nlohmann::ordered_json& j = run.profile;
@@ -278,6 +282,7 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   j["points"] = points.size();
   j["poisson_ms"] = poisson_ms;
   j["trim_ms"] = trim_ms;
+  j["smooth_ms"] = smooth_ms;
   j["mesh"] = {{"vertices", mesh->num_vertices()}, {"faces", mesh->num_faces()}, {"clean_face_mesh", report.is_clean_face_mesh()}};
   if (!true_poses->empty()) j["trajectory"] = trajectory_errors(*true_poses, world_frame, estimates, pivot_world);
   j["total_s"] = ms_since(t_start) / 1e3;

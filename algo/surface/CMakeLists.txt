@@ -5,6 +5,7 @@ add_library(fm_algo_surface
   marching_tetrahedra.cpp
   poisson_reconstructor.cpp
   trim_to_observed.cpp
+  smooth_mesh.cpp
   triangle_grid.cpp
   compare_surfaces.cpp)
 target_link_libraries(fm_algo_surface PUBLIC fm_algo_mesh PRIVATE fm_warnings)
