@@ -1,19 +1,24 @@
 // facemorph demo [--out DIR] [--frames N] [--json]: the main job on a built-in default, no
 // hardware: a generated head is recorded by the simulated Kinect v1 turning left and right,
-// the recording is reconstructed into a face mesh, and the four measurements are taken on it
-// and on the true head. Until automatic labelling exists (issue 7) the landmarks of the
-// reconstruction are the true ones carried over by the rigid alignment, and the demo says so.
+// the recording is reconstructed into a face mesh, the four landmarks are placed on it by the
+// face shape model (as `facemorph scan` does), and the four measurements are taken on it and on
+// the true head with its true landmarks. The landmark errors are measured against the true
+// landmarks carried into the scan's frame by the rigid alignment of `compare`.
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "algo/features/face_measurements.h"
+#include "algo/ssm/fit_shape_model.h"
 #include "algo/surface/compare_surfaces.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
+#include "tools/landmark_steps.h"
 #include "tools/measurement_report.h"
 #include "tools/pipeline_steps.h"
 
@@ -24,6 +29,7 @@ namespace fs = std::filesystem;
 
 struct DemoOptions {
   std::string out_dir = "demo-out";
+  std::string model;  // face shape model file (default: found as landmark_steps.h says)
   int frames = 150;
   bool json = false;
 };
@@ -60,6 +66,8 @@ int run_demo(const DemoOptions& o) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) return fail("cannot create " + out.string() + ": " + ec.message(), kExitBadInput);
+  auto model = load_shape_model(o.model);  // before the long part: fail fast
+  if (!model) return fail(model.error().message, kExitBadInput);
   HeadChoice choice;
   choice.subject_seed = 1;
   choice.fat = 0.5;
@@ -83,8 +91,25 @@ int run_demo(const DemoOptions& o) {
   FaceMeasurer true_measurer(head->mesh);
   auto truth = true_measurer.measure(head->landmarks, p);
   if (!truth) return fail("true head: " + truth.error().message, kExitInternal);
+  auto fit = ssm::fit_shape_model(model->model, run->mesh);
+  if (!fit) return fail("landmarks: " + fit.error().message, kExitNotMeasurable);
+  const std::vector<std::string> doubts = fit_doubts(*fit);
+  if (!doubts.empty()) {
+    std::string why;
+    for (const std::string& d : doubts) why += (why.empty() ? "" : "; ") + d;
+    return fail("the automatic landmarks cannot be trusted: " + why, kExitNotMeasurable);
+  }
+  if (auto s = write_landmarks_json(out / "reconstruction_landmarks.json", fit->on_target); !s) {
+    return fail(s.error().message, kExitBadInput);
+  }
+  const FaceLandmarks true_in_scan = carry_over(head->landmarks, *cmp);
+  const std::array<std::pair<const char*, double>, 4> lm_err{
+      {{"left_eye", (fit->on_target.left_eye - true_in_scan.left_eye).norm() * 1e3},
+       {"right_eye", (fit->on_target.right_eye - true_in_scan.right_eye).norm() * 1e3},
+       {"nose_tip", (fit->on_target.nose_tip - true_in_scan.nose_tip).norm() * 1e3},
+       {"chin", (fit->on_target.chin - true_in_scan.chin).norm() * 1e3}}};
   FaceMeasurer recon_measurer(run->mesh);
-  auto measured = recon_measurer.measure(carry_over(head->landmarks, *cmp), p);
+  auto measured = recon_measurer.measure(fit->on_target, p);
   if (!measured) return fail("reconstruction: " + measured.error().message, exit_status_for(measured.error()));
   if (o.json) {
     nlohmann::ordered_json j;
@@ -92,7 +117,9 @@ int run_demo(const DemoOptions& o) {
     j["reconstruction"] = run->profile;
     j["accuracy"] = {{"mean_mm", cmp->distance.mean * 1e3}, {"p95_mm", cmp->distance.p95 * 1e3},
                      {"completeness", cmp->completeness}};
-    j["landmarks_source"] = "ground truth carried over by rigid alignment (automatic labelling: not yet)";
+    j["landmarks_source"] = "automatic (face shape model fit)";
+    j["landmark_fit"] = fit_to_json(*fit);
+    for (const auto& [name, mm] : lm_err) j["landmark_error_mm"][name] = mm;
     j["true_head"] = measurements_to_json(*truth, p);
     j["reconstructed"] = measurements_to_json(*measured, p);
     std::printf("%s\n", j.dump(2).c_str());
@@ -103,14 +130,17 @@ int run_demo(const DemoOptions& o) {
               run->profile["peak_rss_mb"].get<double>());
   std::printf("  surface error within 1.7 D_eye of the nose: mean %.2f mm, p95 %.2f mm, completeness %.1f %%\n",
               cmp->distance.mean * 1e3, cmp->distance.p95 * 1e3, 100 * cmp->completeness);
-  std::printf("  landmarks: the true ones carried over by rigid alignment (automatic labelling is not built yet)\n\n");
+  std::printf("  landmarks: automatic (shape model fit, rms %.2f mm); error against the truth: eyes %.1f / %.1f mm, "
+              "nose tip %.1f mm, chin %.1f mm\n\n",
+              fit->rms_m * 1e3, lm_err[0].second, lm_err[1].second, lm_err[2].second, lm_err[3].second);
   std::printf("  %-9s %10s %10s %10s\n", "", "true head", "scan", "diff");
   print_row("D_eye", truth->d_eye_m * 1e3, measured->d_eye_m * 1e3, "mm");
   print_row("Morpho_E", truth->morpho_e_m * 1e3, measured->morpho_e_m * 1e3, "mm");
   print_row("Morpho_G", truth->morpho_g_m * 1e3, measured->morpho_g_m * 1e3, "mm");
   print_row("Annuli", truth->annuli_m2 * 1e6, measured->annuli_m2 * 1e6, "mm2");
   print_row("AB", truth->ab.length_m * 1e3, measured->ab.length_m * 1e3, "mm");
-  std::printf("\n  files in %s: head.ply, landmarks.json, recording/ (fakenect), frame0.png, reconstruction.ply\n",
+  std::printf("\n  files in %s: head.ply, landmarks.json, recording/ (fakenect), frame0.png, reconstruction.ply,\n"
+              "  reconstruction_landmarks.json\n",
               out.string().c_str());
   return kExitOk;
 }
@@ -123,6 +153,7 @@ void add_demo_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--out", o->out_dir, "output directory")->capture_default_str();
   sub->add_option("--frames", o->frames, "frames at 30 Hz")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_flag("--json", o->json, "print one JSON object");
+  sub->add_option("--model", o->model, "face shape model file (default: the one installed with facemorph)");
   sub->callback([o, &chosen] { chosen = [o] { return run_demo(*o); }; });
 }
 
