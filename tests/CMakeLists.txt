@@ -46,6 +46,7 @@ fm_add_test(fm_test_features
   LIBS fm_algo_features fm_sim LABELS algo)
 fm_add_test(fm_test_storage_files
   SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp storage/shape_model_file_test.cpp
+          storage/pgm_image_test.cpp
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
@@ -95,3 +96,8 @@ fm_add_test(fm_test_ssm
   SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
   LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo)
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
+
+fm_add_test(fm_test_pose
+  SOURCES algo/pose/pose_test.cpp
+  LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo)
+target_compile_definitions(fm_test_pose PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

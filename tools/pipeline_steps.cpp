@@ -145,8 +145,6 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   return renderer.num_frames();
 }
 
-namespace {
-
 // Ground-truth head poses of a simulated recording (groundtruth/poses.csv, head-to-camera), or
 // an empty vector when the recording has none. A present but malformed file is an error.
 Result<std::vector<Eigen::Isometry3d>> read_true_poses(const std::filesystem::path& dir, std::size_t frames) {
@@ -179,6 +177,8 @@ Result<std::vector<Eigen::Isometry3d>> read_true_poses(const std::filesystem::pa
   }
   return poses;
 }
+
+namespace {
 
 // Trajectory errors against the truth, relative to the frame that set the world (as the
 // reconstruction's world is that frame's camera carried by the head): per tracked frame, the

@@ -4,6 +4,9 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include <nlohmann/json.hpp>
 
@@ -34,6 +37,10 @@ struct ReconstructionRun {
 // Replays `dir` through the reconstruction. Errors: the recording's own (kParse, kNotFound, ...),
 // kNumerical when nothing usable was fused or the mesh cannot be made clean.
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir);
+
+// Ground-truth head poses of a simulated recording (groundtruth/poses.csv, T_cam_head per
+// frame), or an empty vector when the recording has none. A present but malformed file is an error.
+Result<std::vector<Eigen::Isometry3d>> read_true_poses(const std::filesystem::path& dir, std::size_t frames);
 
 // Exit status for reconstruction errors: 3 when the recording is valid but holds no usable head.
 int reconstruction_exit_status(const Error& e);

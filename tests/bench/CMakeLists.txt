@@ -7,3 +7,7 @@ target_link_libraries(fm_bench_recon PRIVATE fm_algo_recon fm_algo_surface fm_si
 add_executable(fm_bench_landmarks bench_landmarks.cpp)
 target_link_libraries(fm_bench_landmarks PRIVATE fm_algo_ssm fm_storage_files fm_sim benchmark::benchmark fm_warnings)
 target_compile_definitions(fm_bench_landmarks PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
+
+add_executable(fm_bench_pose bench_pose.cpp)
+target_link_libraries(fm_bench_pose PRIVATE fm_algo_pose fm_storage_files fm_sim benchmark::benchmark fm_warnings)
+target_compile_definitions(fm_bench_pose PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

@@ -15,3 +15,6 @@ set_tests_properties(cli.reconstruct PROPERTIES LABELS tools)
 add_test(NAME cli.landmarks COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_landmarks_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.landmarks PROPERTIES LABELS tools)
+add_test(NAME cli.pose COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_pose_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.pose PROPERTIES LABELS tools)

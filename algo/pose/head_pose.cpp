@@ -1,0 +1,157 @@
+#include "algo/pose/head_pose.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Cholesky>
+
+#include "algo/pose/pose_angles.h"
+
+namespace fm::pose {
+namespace {
+
+constexpr float kDegToRad = std::numbers::pi_v<float> / 180.0f;
+
+struct Association {
+  bool ok = false;
+  Vec3f p_cam, q, nq;
+};
+
+// The frame point at the pixel where p_cam projects, if valid and its normal agrees with n_cam.
+inline Association associate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Vec3f& p_cam,
+                             const Vec3f& n_cam, float cos_max) noexcept {
+  Association a;
+  if (p_cam.z() <= 0.1f) return a;
+  const int u = static_cast<int>(std::lround(li.fx * p_cam.x() / p_cam.z() + li.cx));
+  const int v = static_cast<int>(std::lround(li.fy * p_cam.y() / p_cam.z() + li.cy));
+  if (u < 0 || v < 0 || u >= li.width || v >= li.height) return a;
+  const std::size_t i = map.index(u, v);
+  const Vec3f& q = map.vertices[i];
+  const Vec3f& nq = map.normals[i];
+  if (!recon::is_valid(q) || !recon::is_valid(nq)) return a;
+  if (nq.dot(n_cam) < cos_max) return a;
+  a.ok = true;
+  a.p_cam = p_cam;
+  a.q = q;
+  a.nq = nq;
+  return a;
+}
+
+// Model normal faces the camera (the point is on the visible side).
+inline bool faces_camera(const Vec3f& p_cam, const Vec3f& n_cam) noexcept { return n_cam.dot(p_cam) < 0.0f; }
+
+}  // namespace
+
+HeadPoseEstimator::HeadPoseEstimator(const FaceModel& model, const HeadPoseParams& p) : p_(p) {
+  int k = 0;
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    if (model.region[i] != FaceRegion::kFace) continue;
+    if (k++ % p_.model_stride != 0) continue;
+    points_.push_back(model.points[i]);
+    normals_.push_back(model.normals[i]);
+  }
+}
+
+HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+                                int iterations, bool shrink) const noexcept {
+  const float cos_max = std::cos(p_.max_normal_angle_deg * kDegToRad);
+  Pose T = initial;
+  const float ratio = iterations > 1 ? std::pow(p_.max_dist_end_m / p_.max_dist_start_m, 1.0f / static_cast<float>(iterations - 1)) : 1.0f;
+  float tau = shrink ? p_.max_dist_start_m : p_.max_dist_end_m * 2.0f;
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    int n = 0;
+    const Vec3f c = T.translation();
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      const Vec3f p_cam = T * points_[i];
+      const Vec3f n_cam = T.linear() * normals_[i];
+      if (!faces_camera(p_cam, n_cam)) continue;
+      const Association a = associate(map, li, p_cam, n_cam, cos_max);
+      if (!a.ok || (a.p_cam - a.q).norm() > tau) continue;
+      const float r = a.nq.dot(a.p_cam - a.q);
+      Eigen::Matrix<double, 6, 1> J;
+      J.head<3>() = (a.p_cam - c).cross(a.nq).cast<double>();
+      J.tail<3>() = a.nq.cast<double>();
+      A.selfadjointView<Eigen::Lower>().rankUpdate(J);
+      b -= J * static_cast<double>(r);
+      ++n;
+    }
+    if (n < 6) break;
+    A = A.selfadjointView<Eigen::Lower>();
+    A.diagonal().array() += static_cast<double>(p_.damping) * static_cast<double>(n);
+    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
+    if (!x.allFinite()) break;
+    const Eigen::Vector3f w = x.head<3>().cast<float>();
+    const float angle = w.norm();
+    const Eigen::Matrix3f dR = angle > 0 ? Eigen::AngleAxisf(angle, w / angle).toRotationMatrix() : Eigen::Matrix3f::Identity();
+    T.linear() = dR * T.linear();
+    T.translation() += x.tail<3>().cast<float>();
+    // Re-orthonormalise (float drift over many steps).
+    const Eigen::Quaternionf q(T.linear());
+    T.linear() = q.normalized().toRotationMatrix();
+    if (shrink) tau = std::fmax(p_.max_dist_end_m, tau * ratio);
+  }
+  // Score at the final pose.
+  HeadPose out;
+  out.T_cam_head = T;
+  int facing = 0, visible = 0, inliers = 0, free_space = 0;
+  double sse = 0;
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const Vec3f p_cam = T * points_[i];
+    const Vec3f n_cam = T.linear() * normals_[i];
+    if (!faces_camera(p_cam, n_cam) || p_cam.z() <= 0.1f) continue;
+    ++facing;
+    const float u = li.fx * p_cam.x() / p_cam.z() + li.cx, v = li.fy * p_cam.y() / p_cam.z() + li.cy;
+    if (u < 0 || v < 0 || u > static_cast<float>(li.width - 1) || v > static_cast<float>(li.height - 1)) continue;
+    ++visible;
+    {
+      const int pu = static_cast<int>(std::lround(u)), pv = static_cast<int>(std::lround(v));
+      const Vec3f& q = map.vertices[map.index(pu, pv)];
+      if (recon::is_valid(q) && q.z() > p_cam.z() + p_.free_space_m) ++free_space;
+    }
+    const Association a = associate(map, li, p_cam, n_cam, cos_max);
+    if (!a.ok || (a.p_cam - a.q).norm() > p_.score_dist_m) continue;
+    const float r = a.nq.dot(a.p_cam - a.q);
+    sse += static_cast<double>(r) * static_cast<double>(r);
+    ++inliers;
+  }
+  out.inliers = inliers;
+  out.inlier_share = visible > 0 ? static_cast<float>(inliers) / static_cast<float>(visible) : 0.0f;
+  out.rms_m = inliers > 0 ? static_cast<float>(std::sqrt(sse / inliers)) : 0.0f;
+  out.free_space_share = visible > 0 ? static_cast<float>(free_space) / static_cast<float>(visible) : 1.0f;
+  out.found = inliers >= p_.min_inliers && out.inlier_share >= p_.min_inlier_share && out.rms_m <= p_.max_rms_m &&
+              out.free_space_share <= p_.max_free_space_share &&
+              static_cast<float>(visible) >= p_.min_in_image_share * static_cast<float>(facing);
+  return out;
+}
+
+HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li,
+                                     const Vec3f& head_centre_cam) const noexcept {
+  HeadPose best;
+  float best_score = -1.0f;
+  for (std::size_t h = 0; h < p_.yaw_hypotheses_deg.size(); ++h) {
+    PoseAngles a;
+    a.yaw = p_.yaw_hypotheses_deg[h] * kDegToRad;
+    Pose T0 = Pose::Identity();
+    T0.linear() = rotation_from_angles(a);
+    T0.translation() = head_centre_cam;
+    HeadPose r = fit(map, li, T0, p_.iterations, true);
+    r.hypothesis = static_cast<int>(h);
+    // Score: inliers weighted by their share (many points, well explained) -- a wrong yaw can
+    // explain a few points tightly, the right one explains most of the visible face.
+    const float score = static_cast<float>(r.inliers) * r.inlier_share;
+    if (score > best_score) {
+      best_score = score;
+      best = r;
+    }
+  }
+  return best;
+}
+
+HeadPose HeadPoseEstimator::refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+                                   int iterations) const noexcept {
+  return fit(map, li, initial, iterations < 0 ? p_.refine_iterations : iterations, false);
+}
+
+}  // namespace fm::pose

@@ -1,0 +1,79 @@
+// Head pose from one depth frame (issue 6, point 1): the generic face model (face region only:
+// the neck twists relative to the head) fitted by rigid projective point-to-plane ICP to the
+// frame's vertex/normal map (KinectFusion-style association: a model point is projected into
+// the image and paired with the frame point of that pixel). Without a prior, ICP starts from a
+// few yaw hypotheses around a head-centre candidate (algo/recon head_roi) and the best by a
+// truncated-quadratic score wins; with a prior (the Kalman prediction) from that pose only.
+// Quality (found): inlier share over the model points that face the camera, and rms.
+//
+// Frames: T_cam_head maps head-frame points (face_model.h) to the camera (metres). The model's
+// origin is the head centre, so T_cam_head.translation() is the head centre in the camera.
+// Allocation: the constructor copies the model; estimate()/refine() allocate nothing.
+// Deterministic; const methods are thread-safe.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "algo/pose/face_model.h"
+#include "algo/recon/recon_types.h"
+
+namespace fm::pose {
+
+struct HeadPoseParams {
+  std::array<float, 5> yaw_hypotheses_deg{0.0f, -30.0f, 30.0f, -60.0f, 60.0f};
+  int model_stride = 2;             // every n-th face point of the model
+  int iterations = 14;              // per hypothesis
+  int refine_iterations = 8;        // from a prior
+  float max_dist_start_m = 0.06f;   // correspondence rejection, shrinking geometrically to ...
+  float max_dist_end_m = 0.010f;
+  float max_normal_angle_deg = 50.0f;
+  float damping = 1e-6f;            // Levenberg term on the 6x6 system
+  float score_dist_m = 0.008f;      // inlier (score) distance at the end
+  // Free space: a visible model point whose pixel sees a surface more than free_space_m BEHIND
+  // it would have been seen (it is in free space): a flat wall or a box fitted by the face
+  // model has its nose there. Occluders in front (a hand) do not count.
+  float free_space_m = 0.012f;
+  float max_free_space_share = 0.10f;
+  // found iff inlier share >= min_inlier_share, rms <= max_rms_m, inliers >= min_inliers and
+  // free-space share <= max_free_space_share.
+  float min_inlier_share = 0.55f;
+  float max_rms_m = 0.0025f;        // measured: ~1.3 mm on faces, ~4 mm on a wall
+  float min_in_image_share = 0.8f;  // model points facing the camera that project into the image
+  int min_inliers = 150;
+};
+
+struct HeadPose {
+  bool found = false;
+  Pose T_cam_head = Pose::Identity();
+  float rms_m = 0;           // point-to-plane, inliers
+  float inlier_share = 0;    // inliers / model points facing the camera inside the image
+  int inliers = 0;
+  float free_space_share = 0;  // visible model points in front of the observed surface
+  int hypothesis = -1;       // index in yaw_hypotheses_deg; -1 = refined from a prior
+};
+
+class HeadPoseEstimator {
+ public:
+  HeadPoseEstimator(const FaceModel& model, const HeadPoseParams& p = {});
+
+  // No prior: hypotheses facing the camera (frontal_rotation() turned by each yaw) centred at
+  // head_centre_cam (metres, camera frame). map/li: one pyramid level (level 1 is plenty).
+  HeadPose estimate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li,
+                    const Vec3f& head_centre_cam) const noexcept;
+  // From a prior pose, `iterations` ICP steps (refine_iterations if < 0).
+  HeadPose refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+                  int iterations = -1) const noexcept;
+
+  const HeadPoseParams& params() const noexcept { return p_; }
+
+ private:
+  HeadPose fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+               int iterations, bool shrink) const noexcept;
+
+  HeadPoseParams p_;
+  std::vector<Vec3f> points_;
+  std::vector<Vec3f> normals_;
+};
+
+}  // namespace fm::pose

@@ -1,0 +1,38 @@
+#include "algo/pose/head_tracker.h"
+
+namespace fm::pose {
+
+HeadTracker::HeadTracker(const HeadTrackerConfig& cfg, const FaceModel& model)
+    : cfg_(cfg), estimator_(model, cfg.pose), filter_(cfg.filter), segmenter_(cfg.intrinsics, model, cfg.segment) {}
+
+HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noexcept {
+  HeadTrackResult out;
+  const bool tracking = filter_.tracking();
+  const Pose prior = tracking ? filter_.predict_pose(dt_s) : Pose::Identity();
+  const recon::HeadRoi roi = tracking ? recon::HeadRoi{} : recon::find_head_roi(frame.depth_m(), frame.intrinsics(0), cfg_.roi);
+  if (tracking || roi.found) {
+    out.candidate = true;
+    const Vec3f centre = tracking ? Vec3f(prior.translation()) : roi.centre_cam;
+    (void)frame.mask_outside_sphere(centre, cfg_.crop_radius_m);
+    frame.build_levels();
+    const recon::PointNormalMap& map = frame.map(cfg_.pose_level);
+    const recon::LevelIntrinsics& li = frame.intrinsics(cfg_.pose_level);
+    if (tracking) {
+      out.measurement = estimator_.refine(map, li, prior);
+      if (!out.measurement.found) out.measurement = estimator_.estimate(map, li, centre);
+    } else {
+      out.measurement = estimator_.estimate(map, li, centre);
+    }
+  }
+  out.filtered = filter_.step(out.measurement.found ? &out.measurement.T_cam_head : nullptr, dt_s);
+  if (out.filtered.state != FilterState::kLost) {
+    const Pose& T = out.filtered.accepted ? out.measurement.T_cam_head : out.filtered.T_cam_head;
+    out.segment = segmenter_.segment(frame.depth_m(), T);
+    out.segmented = true;
+  } else {
+    segmenter_.clear();
+  }
+  return out;
+}
+
+}  // namespace fm::pose

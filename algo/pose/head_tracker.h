@@ -1,0 +1,59 @@
+// Per-frame composition of the pose stages (issue 6): head candidate (algo/recon head_roi, or
+// the filter's prediction) -> the frame's pyramid restricted to a sphere around it -> head pose
+// (from the prediction when tracking, else from yaw hypotheses) -> Kalman filter (gating,
+// coasting, trusted) -> face + neck mask from the measured (else filtered) pose.
+//
+// Allocation: the constructor sizes everything; process() allocates nothing. Deterministic;
+// not thread-safe. No clock: dt_s is the caller's (the recording's frame times).
+#pragma once
+
+#include <span>
+
+#include "algo/core/camera.h"
+#include "algo/pose/face_model.h"
+#include "algo/pose/face_segmenter.h"
+#include "algo/pose/head_pose.h"
+#include "algo/pose/pose_filter.h"
+#include "algo/recon/head_roi.h"
+#include "algo/recon/preprocess.h"
+
+namespace fm::pose {
+
+struct HeadTrackerConfig {
+  Intrinsics intrinsics;
+  recon::HeadRoiParams roi;
+  HeadPoseParams pose;
+  PoseFilterParams filter;
+  SegmentParams segment;
+  int pose_level = 1;            // pyramid level the ICP runs on
+  float crop_radius_m = 0.20f;   // frame kept around the head candidate
+};
+
+struct HeadTrackResult {
+  bool candidate = false;        // a head candidate (ROI or prediction) existed
+  HeadPose measurement;          // measurement.found: a head was measured this frame
+  PoseFilterResult filtered;
+  bool segmented = false;
+  SegmentResult segment;
+};
+
+class HeadTracker {
+ public:
+  HeadTracker(const HeadTrackerConfig& cfg, const FaceModel& model);
+
+  // frame: load_raw() done for this frame (depth_m() valid); this call masks it to the head
+  // candidate's sphere and builds its levels. dt_s: time since the previous frame.
+  HeadTrackResult process(recon::FramePyramid& frame, float dt_s) noexcept;
+  void reset() noexcept { filter_.reset(); }
+
+  std::span<const std::uint8_t> mask() const noexcept { return segmenter_.mask(); }
+  const HeadTrackerConfig& config() const noexcept { return cfg_; }
+
+ private:
+  HeadTrackerConfig cfg_;
+  HeadPoseEstimator estimator_;
+  PoseFilter filter_;
+  FaceSegmenter segmenter_;
+};
+
+}  // namespace fm::pose

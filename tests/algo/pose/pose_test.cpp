@@ -1,0 +1,252 @@
+// Head pose, pose filter and segmentation (issue 6) on simulated Kinect frames of a generator
+// head (fm_sim, in memory), with the committed face shape model's mean as the generic face.
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "algo/pose/head_tracker.h"
+#include "algo/pose/pose_angles.h"
+#include "algo/recon/preprocess.h"
+#include "sim/acquisition.h"
+#include "sim/head_generator.h"
+#include "sim/kinect_simulator.h"
+#include "storage/files/shape_model_file.h"
+
+// A counting global operator new (STYLE G5): counts only while g_count_allocations is set.
+namespace {
+std::atomic<bool> g_count_allocations{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
+namespace fm::pose {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+struct World {
+  FaceModel model;
+  sim::GeneratedHead head;
+  Eigen::Isometry3d T_cam_world;  // the protocol's sensor (0.8 m, below the face, tilted up)
+};
+
+const World& world() {
+  static const World w = [] {
+    World out;
+    auto ssm = read_shape_model(FM_SHAPE_MODEL_FILE);
+    EXPECT_TRUE(ssm.ok());
+    std::vector<Vec3> pts(static_cast<std::size_t>(ssm->num_surface_points));
+    for (std::int32_t i = 0; i < ssm->num_surface_points; ++i) pts[static_cast<std::size_t>(i)] = ssm->mean.segment<3>(3 * i);
+    auto m = make_face_model(pts, ssm->mean.segment<3>(3 * (ssm->num_surface_points + 3)));
+    EXPECT_TRUE(m.ok());
+    out.model = std::move(*m);
+    out.head = sim::generate_head(sim::HeadParams{sim::Sex::kMale, 7, 0.3, 1.0});
+    out.T_cam_world = sim::make_trajectory(sim::AcquisitionParams{}, out.head.landmarks).T_cam_world;
+    return out;
+  }();
+  return w;
+}
+
+Eigen::Isometry3d head_pose(double yaw_deg, double pitch_deg, double roll_deg) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw_deg * kDeg, Vec3::UnitY()) * Eigen::AngleAxisd(pitch_deg * kDeg, Vec3::UnitX()) *
+                Eigen::AngleAxisd(roll_deg * kDeg, Vec3::UnitZ())).toRotationMatrix();
+  return world().T_cam_world * T;
+}
+
+// A Kinect frame of the head at T_cam_head, plus an optional box (a quad facing the camera).
+std::vector<std::uint16_t> render(const Eigen::Isometry3d& T_cam_head, const std::vector<Vec3>& quad_cam, std::uint64_t seed) {
+  const TriMesh& mesh = world().head.mesh;
+  std::vector<Vec3> v(mesh.vertices.size());
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = T_cam_head * mesh.vertices[i];
+  sim::KinectSimulator sim(sim::KinectParams{});
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(640 * 480));
+  const std::vector<Face> quad_faces{{0, 1, 2}, {0, 2, 3}};
+  std::vector<sim::SceneMesh> scene{{v, mesh.faces}};
+  if (!quad_cam.empty()) scene.push_back({quad_cam, quad_faces});
+  sim.render(scene, seed, raw);
+  return raw;
+}
+
+HeadTrackerConfig tracker_config() {
+  HeadTrackerConfig c;
+  c.intrinsics = Intrinsics{};
+  return c;
+}
+
+TEST(HeadPose, RecoveredWithoutPriorOnRenderedFrames) {
+  // Tolerances: the sensor noise (1.5 mm at 0.8 m over ~700 model points) moves the fit by far
+  // less than the generic face differs from this person (the model is the mean face); measured
+  // errors are ~1-2 deg and ~5 mm, the bounds leave a margin of about 2x.
+  const struct { double yaw, pitch, roll; } cases[] = {{0, 0, 0}, {35, 5, -3}, {-55, -4, 2}};
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  std::uint64_t seed = 1;
+  for (const auto& c : cases) {
+    HeadTracker tracker(tracker_config(), world().model);
+    const Eigen::Isometry3d T = head_pose(c.yaw, c.pitch, c.roll);
+    pyr.load_raw(render(T, {}, seed++));
+    const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+    ASSERT_TRUE(r.measurement.found) << "yaw " << c.yaw;
+    const PoseAngles a = pose_angles(r.measurement.T_cam_head.linear());
+    const PoseAngles t = pose_angles(T.linear().cast<float>());
+    EXPECT_LT(std::fabs(angle_difference(a.yaw, t.yaw)) / kDeg, 4.0) << "yaw " << c.yaw;
+    EXPECT_LT(std::fabs(angle_difference(a.pitch, t.pitch)) / kDeg, 5.0) << "yaw " << c.yaw;
+    EXPECT_LT(std::fabs(angle_difference(a.roll, t.roll)) / kDeg, 4.0) << "yaw " << c.yaw;
+    EXPECT_LT((r.measurement.T_cam_head.translation().cast<double>() - T.translation()).norm(), 0.015) << "yaw " << c.yaw;
+  }
+}
+
+TEST(HeadPose, NothingFoundInAnEmptyFrame) {
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  std::vector<std::uint16_t> raw(640 * 480, static_cast<std::uint16_t>(std::lround(kinect_metres_to_raw(1.4))));
+  pyr.load_raw(raw);
+  HeadTracker tracker(tracker_config(), world().model);
+  const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+  EXPECT_FALSE(r.measurement.found) << "rms " << r.measurement.rms_m << " share " << r.measurement.inlier_share << " free " << r.measurement.free_space_share << " inl " << r.measurement.inliers << " t " << r.measurement.T_cam_head.translation().transpose();
+  EXPECT_FALSE(r.filtered.trusted);
+}
+
+TEST(AngleConvention, RoundTripsAndSigns) {
+  const PoseAngles a{0.3f, -0.2f, 0.1f};
+  const PoseAngles b = pose_angles(rotation_from_angles(a));
+  EXPECT_NEAR(b.yaw, a.yaw, 1e-5f);
+  EXPECT_NEAR(b.pitch, a.pitch, 1e-5f);
+  EXPECT_NEAR(b.roll, a.roll, 1e-5f);
+  // yaw > 0: the face normal (+z head) points towards the camera's right (+x).
+  const Eigen::Vector3f face_dir = rotation_from_angles(PoseAngles{0.5f, 0, 0}) * Eigen::Vector3f::UnitZ();
+  EXPECT_GT(face_dir.x(), 0.0f);
+  EXPECT_LT(face_dir.z(), 0.0f);
+}
+
+Pose pose_at(float x, float yaw) {
+  Pose T = Pose::Identity();
+  T.linear() = rotation_from_angles(PoseAngles{yaw, 0, 0});
+  T.translation() = Vec3f(x, 0.0f, 0.8f);
+  return T;
+}
+
+TEST(PoseFilter, GatesAnOutlierCoastsAndLoses) {
+  PoseFilterParams p;
+  PoseFilter f(p);
+  const float dt = 1.0f / 30.0f;
+  // A steady turn: 0.6 rad/s, 3 cm/s.
+  for (int k = 0; k < 20; ++k) {
+    const Pose z = pose_at(0.03f * dt * static_cast<float>(k), 0.6f * dt * static_cast<float>(k));
+    const PoseFilterResult r = f.step(&z, dt);
+    EXPECT_TRUE(r.accepted);
+  }
+  // An outlier 25 deg off: rejected, the prediction continues the turn.
+  const Pose outlier = pose_at(0.03f * dt * 20.0f, 0.6f * dt * 20.0f + 0.44f);
+  PoseFilterResult r = f.step(&outlier, dt);
+  EXPECT_TRUE(r.rejected);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_TRUE(r.trusted);  // one miss
+  EXPECT_NEAR(r.angles.yaw, 0.6f * dt * 20.0f, 0.02f);
+  // Coasting without measurements: untrusted after trusted_max_coast misses, lost after max_coast.
+  int frame = 21;  // the outlier's frame was the first miss
+  for (; frame < 20 + p.max_coast_frames; ++frame) {
+    r = f.step(nullptr, dt);
+    EXPECT_EQ(r.state, FilterState::kCoasting);
+    EXPECT_NEAR(r.angles.yaw, 0.6f * dt * static_cast<float>(frame), 0.03f);
+  }
+  EXPECT_FALSE(r.trusted);
+  r = f.step(nullptr, dt);
+  EXPECT_EQ(r.state, FilterState::kLost);
+  EXPECT_FALSE(r.trusted);
+  // The next measurement restarts it.
+  const Pose z = pose_at(0.0f, 0.1f);
+  r = f.step(&z, dt);
+  EXPECT_EQ(r.state, FilterState::kTracking);
+  EXPECT_TRUE(r.accepted);
+}
+
+TEST(PoseFilter, SmoothsNoisyMeasurements) {
+  PoseFilter f;
+  std::mt19937 rng(3);
+  std::normal_distribution<float> n_ang(0.0f, 0.03f);
+  double raw_sq = 0, filt_sq = 0;
+  const float dt = 1.0f / 30.0f;
+  for (int k = 0; k < 90; ++k) {
+    const float yaw = 0.5f * std::sin(static_cast<float>(k) * dt * 2.0f);
+    const float e = n_ang(rng);
+    const Pose z = pose_at(0.0f, yaw + e);
+    const PoseFilterResult r = f.step(&z, dt);
+    if (k < 10) continue;
+    raw_sq += static_cast<double>(e * e);
+    filt_sq += static_cast<double>((r.angles.yaw - yaw) * (r.angles.yaw - yaw));
+  }
+  EXPECT_LT(filt_sq, 0.6 * raw_sq);
+}
+
+TEST(FaceSegmenter, DropsABoxInFrontOfTheFaceAndTheShoulders) {
+  const Eigen::Isometry3d T = head_pose(10, 0, 0);
+  const Vec3 nose = world().head.landmarks.nose_tip, chin = world().head.landmarks.chin;
+  // A 10 x 6 cm box 5 cm in front of the mouth (head frame), seen by the camera.
+  const double zq = nose.z() + 0.05, yc = 0.5 * (nose.y() + chin.y());
+  std::vector<Vec3> quad{T * Vec3(-0.05, yc - 0.03, zq), T * Vec3(0.05, yc - 0.03, zq), T * Vec3(0.05, yc + 0.03, zq),
+                         T * Vec3(-0.05, yc + 0.03, zq)};
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  pyr.load_raw(render(T, quad, 9));
+  HeadTracker tracker(tracker_config(), world().model);
+  const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+  ASSERT_TRUE(r.measurement.found);
+  ASSERT_TRUE(r.segmented);
+  EXPECT_GT(r.segment.pixels, 4500);  // the model region at 0.94 m is ~8800 pixels, the box hides ~1/3
+  const recon::LevelIntrinsics li = pyr.intrinsics(0);
+  const Eigen::Isometry3d T_head_cam = T.inverse();
+  int on_box = 0, below_neck = 0, face = 0;
+  for (int v = 0; v < li.height; ++v) {
+    for (int u = 0; u < li.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v * li.width + u);
+      if (tracker.mask()[i] == 0) continue;
+      const float z = pyr.depth_m()[i];
+      ASSERT_GT(z, 0.0f);
+      const Vec3 p = T_head_cam * li.backproject(u, v, z).cast<double>();
+      on_box += p.z() > nose.z() + 0.03;
+      below_neck += p.y() < chin.y() - 0.07;
+      face += p.z() < nose.z() + 0.005;
+    }
+  }
+  EXPECT_EQ(on_box, 0);
+  EXPECT_EQ(below_neck, 0);
+  EXPECT_GT(face, 4500);
+}
+
+TEST(HeadTracker, NoAllocationPerFrame) {
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  const auto f0 = render(head_pose(0, 0, 0), {}, 11), f1 = render(head_pose(2, 0, 0), {}, 12);
+  std::vector<std::uint16_t> empty(640 * 480, kKinectNoData);
+  HeadTracker tracker(tracker_config(), world().model);
+  pyr.load_raw(f0);
+  (void)tracker.process(pyr, 1.0f / 30.0f);  // warm-up
+  g_allocations = 0;
+  g_count_allocations = true;
+  pyr.load_raw(f1);
+  const HeadTrackResult a = tracker.process(pyr, 1.0f / 30.0f);  // from the prior
+  pyr.load_raw(empty);
+  (void)tracker.process(pyr, 1.0f / 30.0f);  // coasting
+  tracker.reset();
+  pyr.load_raw(f0);
+  const HeadTrackResult c = tracker.process(pyr, 1.0f / 30.0f);  // hypotheses
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_TRUE(a.measurement.found);
+  EXPECT_TRUE(c.measurement.found);
+}
+
+}  // namespace
+}  // namespace fm::pose
