@@ -433,6 +433,7 @@ Vec3 skin_point(const HeadField& field, const Meridians& all, const VertexParam&
 struct Template {
   std::vector<VertexParam> params;  // vertex i
   std::vector<Face> faces;
+  std::vector<PixelLabel> regions;  // vertex i, see template_vertex_regions()
 };
 
 constexpr double kEdge = 0.0013;  // target edge on the face, metres at unit stature
@@ -521,6 +522,40 @@ void stitch_rings(const std::vector<Vec3>& pos, std::vector<Face>& faces, std::s
   }
 }
 
+FaceLandmarks place_landmarks(const HeadField& field);
+
+// Piecewise-linear y(phi) through (phi_deg, y) knots, constant beyond the ends.
+double piecewise(std::span<const std::array<double, 2>> knots, double phi_deg) {
+  if (phi_deg <= knots.front()[0]) return knots.front()[1];
+  for (std::size_t i = 1; i < knots.size(); ++i) {
+    if (phi_deg <= knots[i][0]) {
+      const double w = (phi_deg - knots[i - 1][0]) / (knots[i][0] - knots[i - 1][0]);
+      return knots[i - 1][1] + w * (knots[i][1] - knots[i - 1][1]);
+    }
+  }
+  return knots.back()[1];
+}
+
+// The rule documented at template_vertex_regions(), on the mean head (unit stature).
+PixelLabel vertex_region(const Anatomy& a, double chin_y, const Vec3& p) {
+  const double phi = std::atan2(std::abs(p.x()), p.z()) * 180.0 / kPi;
+  const std::array<std::array<double, 2>, 6> hair{{{0.0, kEyeY + 0.065},
+                                                   {35.0, kEyeY + 0.065},
+                                                   {75.0, kEyeY + 0.03},
+                                                   {105.0, kEyeY + 0.03},
+                                                   {135.0, chin_y + 0.015},
+                                                   {180.0, chin_y + 0.015}}};
+  const std::array<std::array<double, 2>, 4> jaw{
+      {{30.0, chin_y - 0.012}, {90.0, chin_y + 0.01}, {135.0, chin_y + 0.015}, {180.0, chin_y + 0.015}}};
+  if (p.y() > piecewise(hair, phi)) return PixelLabel::kHair;
+  if (p.y() > piecewise(jaw, phi)) return PixelLabel::kFace;
+  constexpr double kNeckCentreZ = -0.018, kMeanFat = 0.5;
+  const double rx = a.neck_rx + kMeanFat * kNeckFat, rz = a.neck_rz + kMeanFat * kNeckFat;
+  const double r = std::hypot(p.x() / rx, (p.z() - kNeckCentreZ) / rz);
+  if (p.y() < chin_y - 0.12 || (p.y() < chin_y - 0.04 && r > 1.3)) return PixelLabel::kTorso;
+  return PixelLabel::kNeck;
+}
+
 HeadField mean_field() {
   HeadIdentity id;
   id.ipd_m = 0.0617;
@@ -545,6 +580,9 @@ Template build_template() {
     stitch_rings(pos, t.faces, upper, ring);
     upper = std::move(ring);
   }
+  const double chin_y = place_landmarks(field).chin.y();
+  t.regions.reserve(pos.size());
+  for (const Vec3& p : pos) t.regions.push_back(vertex_region(field.a, chin_y, p));
   return t;
 }
 
@@ -644,6 +682,8 @@ std::vector<GeneratedHead> fattening_series(const HeadParams& base, int steps) {
   }
   return series;
 }
+
+std::span<const PixelLabel> template_vertex_regions() { return mesh_template().regions; }
 
 double interpupillary_distance(const FaceLandmarks& lm) { return (lm.left_eye - lm.right_eye).norm(); }
 

@@ -13,10 +13,12 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "algo/core/types.h"
 #include "algo/mesh/tri_mesh.h"
+#include "sim/labels.h"
 
 namespace fm::sim {
 
@@ -62,6 +64,23 @@ GeneratedHead generate_head(const HeadParams& p);
 
 // `steps` heads of one identity with fat = 0, 1/(steps-1), ..., 1. Pre: steps >= 2.
 std::vector<GeneratedHead> fattening_series(const HeadParams& base, int steps = 10);
+
+// The body region of every template vertex (vertex i of every generated head): kFace, kNeck,
+// kHair or kTorso. Decided once on the mean template geometry (female, fat 0.5, unit size), so
+// it moves with the vertices. With y_e = the eye line, y_c = the chin landmark's height and the
+// azimuth phi = atan2(|x|, z) (0 = straight ahead, 90 deg = the ears, 180 deg = the back):
+//  - kHair: above the hairline, which runs at y_e + 6.5 cm over the forehead (phi <= 35 deg),
+//    down to y_e + 3 cm over the ears (75..105 deg) and to the nape at y_c + 1.5 cm behind
+//    (phi >= 135 deg), linear in phi between;
+//  - kNeck / kFace: below the hairline, a vertex is kFace above the jaw line and kNeck below
+//    it; the jaw line runs under the chin at y_c - 1.2 cm (phi <= 30 deg), rises to the angle
+//    of the jaw below the ear at y_c + 1 cm (90 deg) and meets the nape hairline at y_c + 1.5 cm
+//    (135 deg): the ears and the skin behind them are kFace;
+//  - kTorso: below the base of the neck, where the skin leaves the neck tube for the shoulders
+//    (below y_c - 4 cm and more than 1.3 times the neck's radius from its axis), and everything
+//    below y_c - 12 cm (the boundary loop at the bottom cut is kTorso).
+// Each region is one connected piece of the mesh. Built with the template; thread-safe.
+std::span<const PixelLabel> template_vertex_regions();
 
 // Distance between the eye centres (D_eye of the paper).
 double interpupillary_distance(const FaceLandmarks& lm);

@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -192,6 +194,63 @@ TEST(HeadGenerator, ChinIsALocalMaximumOfDepth) {
   }
   EXPECT_LT(above, lm.chin.z());
   EXPECT_LT(below, lm.chin.z());
+}
+
+// Vertex regions (the ground truth of segmentation): one per vertex, each region one
+// connected piece, and the anatomical points where they belong on every subject.
+TEST(HeadGenerator, VertexRegionsAreContiguousAndPlausible) {
+  using sim::PixelLabel;
+  const std::span<const PixelLabel> region = sim::template_vertex_regions();
+  const TriMesh& mesh = subject(0).mesh;
+  ASSERT_EQ(region.size(), mesh.num_vertices());
+  const MeshTopology topo(mesh);
+  // Union-find over the edges joining two vertices of the same region.
+  std::vector<std::size_t> parent(mesh.num_vertices());
+  for (std::size_t v = 0; v < parent.size(); ++v) parent[v] = v;
+  const auto root = [&](std::size_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const Edge& e : topo.edges()) {
+    if (region[ix(e.v0)] == region[ix(e.v1)]) parent[root(ix(e.v0))] = root(ix(e.v1));
+  }
+  std::array<int, sim::kNumPixelLabels> count{}, pieces{};
+  for (std::size_t v = 0; v < parent.size(); ++v) {
+    ++count[static_cast<std::size_t>(region[v])];
+    if (root(v) == v) ++pieces[static_cast<std::size_t>(region[v])];
+  }
+  for (const PixelLabel l : {PixelLabel::kFace, PixelLabel::kNeck, PixelLabel::kHair, PixelLabel::kTorso}) {
+    const auto k = static_cast<std::size_t>(l);
+    std::printf("region %d: %d vertices, %d piece(s)\n", static_cast<int>(k), count[k], pieces[k]);
+    EXPECT_GT(count[k], 500);
+    EXPECT_EQ(pieces[k], 1);
+  }
+  EXPECT_EQ(count[static_cast<std::size_t>(PixelLabel::kBackground)] + count[static_cast<std::size_t>(PixelLabel::kOther)], 0);
+  EXPECT_EQ(region[0], PixelLabel::kHair);  // the crown
+  for (const VertexId v : topo.boundary_loops().at(0)) EXPECT_EQ(region[ix(v)], PixelLabel::kTorso);
+  for (std::size_t i = 0; i < kSubjects.size(); ++i) {
+    SCOPED_TRACE(describe(kSubjects[i]));
+    const sim::GeneratedHead& h = subject(i);
+    const auto nearest = [&](const Vec3& p) {
+      std::size_t best = 0;
+      for (std::size_t v = 1; v < h.mesh.num_vertices(); ++v) {
+        if ((h.mesh.vertices[v] - p).squaredNorm() < (h.mesh.vertices[best] - p).squaredNorm()) best = v;
+      }
+      return region[best];
+    };
+    const FaceLandmarks& lm = h.landmarks;
+    for (const Vec3& p : {lm.nose_tip, lm.left_eye, lm.right_eye, lm.chin}) EXPECT_EQ(nearest(p), PixelLabel::kFace);
+    EXPECT_EQ(nearest(lm.nose_tip + Vec3(0.0, 0.04, 0.0)), PixelLabel::kFace);  // the forehead
+    int front_neck = 0;
+    for (std::size_t v = 0; v < h.mesh.num_vertices(); ++v) {
+      const Vec3& p = h.mesh.vertices[v];
+      if (std::abs(p.x()) < 0.003 && p.z() > 0.0 && std::abs(p.y() - (lm.chin.y() - 0.05)) < 0.002) {
+        EXPECT_EQ(region[v], PixelLabel::kNeck);
+        ++front_neck;
+      }
+    }
+    EXPECT_GT(front_neck, 0);
+  }
 }
 
 TEST(HeadGenerator, IsDeterministic) {
