@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "algo/core/assert.h"
+
 namespace fm::sim {
 
 DepthRenderer::DepthRenderer(int width, int height)
@@ -10,16 +12,27 @@ DepthRenderer::DepthRenderer(int width, int height)
       height_(height),
       depth_(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), kEmpty),
       normal_(depth_.size(), Eigen::Vector3f::Zero()),
-      object_(depth_.size(), -1) {}
+      object_(depth_.size(), -1),
+      label_(depth_.size(), PixelLabel::kBackground) {}
 
 void DepthRenderer::clear() {
   std::fill(depth_.begin(), depth_.end(), kEmpty);
   std::fill(object_.begin(), object_.end(), -1);
+  std::fill(label_.begin(), label_.end(), PixelLabel::kBackground);
 }
 
 void DepthRenderer::draw(const Intrinsics& intr, std::span<const Vec3> vertices, std::span<const Face> faces,
                          std::int32_t object_id, const Vec3& offset, double near_m) {
-  for (const Face& f : faces) {
+  draw(intr, vertices, faces, object_id, Labels{}, offset, near_m);
+}
+
+void DepthRenderer::draw(const Intrinsics& intr, std::span<const Vec3> vertices, std::span<const Face> faces,
+                         std::int32_t object_id, const Labels& labels, const Vec3& offset, double near_m) {
+  FM_ASSERT(labels.face_labels.empty() || labels.face_labels.size() == faces.size(),
+            "DepthRenderer::draw: one label per face");
+  for (std::size_t fi = 0; fi < faces.size(); ++fi) {
+    const Face& f = faces[fi];
+    const PixelLabel label = labels.face_labels.empty() ? labels.label : labels.face_labels[fi];
     const Vec3 a = vertices[ix(f[0])] + offset;
     const Vec3 b = vertices[ix(f[1])] + offset;
     const Vec3 c = vertices[ix(f[2])] + offset;
@@ -51,6 +64,7 @@ void DepthRenderer::draw(const Intrinsics& intr, std::span<const Vec3> vertices,
         depth_[i] = z;
         normal_[i] = normal;
         object_[i] = object_id;
+        label_[i] = label;
       }
     }
   }

@@ -51,6 +51,14 @@ PixelDraw draw_pixel(SimRandom& rng) {
   return d;
 }
 
+// A uniform (0, 1) from a seed and an index: for the hair's dropout, which must not take numbers
+// from the main per-pixel stream.
+double hashed_uniform(std::uint64_t seed, std::uint64_t i) {
+  return (static_cast<double>(mix_seed(seed, i) >> 11) + 0.5) / 9007199254740992.0;
+}
+
+constexpr std::uint64_t kHairStream = 0x4841495200ull;
+
 }  // namespace
 
 KinectSimulator::KinectSimulator(const KinectParams& p)
@@ -90,7 +98,7 @@ void KinectSimulator::render(std::span<const SceneMesh> scene, std::uint64_t fra
   const Intrinsics& K = p_.intrinsics;
   camera_.clear();
   for (std::size_t i = 0; i < scene.size(); ++i) {
-    camera_.draw(K, scene[i].vertices_cam, scene[i].faces, static_cast<std::int32_t>(i));
+    camera_.draw(K, scene[i].vertices_cam, scene[i].faces, static_cast<std::int32_t>(i), scene[i].labels);
   }
   const bool noisy = p_.noise == NoiseModel::kKinect1;
   if (noisy) {
@@ -101,6 +109,7 @@ void KinectSimulator::render(std::span<const SceneMesh> scene, std::uint64_t fra
     }
   }
   SimRandom rng(frame_seed);
+  const std::uint64_t hair_seed = mix_seed(frame_seed, kHairStream);
   const double grazing_start = p_.grazing_start_deg * kDeg, grazing_full = p_.grazing_full_deg * kDeg;
   for (int v = 0; v < K.height; ++v) {
     for (int u = 0; u < K.width; ++u) {
@@ -137,7 +146,20 @@ void KinectSimulator::render(std::span<const SceneMesh> scene, std::uint64_t fra
       // 5. Axial noise, sized so that noise plus rounding has the standard deviation sigma_z.
       const double step = kinect_depth_step(z);
       const double sigma = std::sqrt(std::max(0.0, std::pow(kinect_axial_sigma(z), 2) - step * step / 12.0));
-      out = quantise(z + sigma * d.dz, p_);
+      const double z_noisy = z + sigma * d.dz;
+      const std::int32_t object = camera_.object(su, sv);
+      if (object >= 0 && scene[static_cast<std::size_t>(object)].material == SurfaceMaterial::kHair) {
+        // 6. Hair: dropped in patches and pixels, noisier where seen.
+        const auto patch = static_cast<std::uint64_t>((sv / 4) * (K.width / 4 + 1) + su / 4);
+        const auto pixel = static_cast<std::uint64_t>(sv * K.width + su) + (1ull << 40);
+        if (hashed_uniform(hair_seed, patch) < p_.hair_patch_dropout) continue;
+        const double up = hashed_uniform(hair_seed, pixel);
+        if (up < p_.hair_pixel_dropout) continue;
+        const double u1 = hashed_uniform(hair_seed, pixel + (1ull << 41)), u2 = hashed_uniform(hair_seed, pixel + (1ull << 42));
+        out = quantise(z_noisy + p_.hair_sigma_m * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2), p_);
+        continue;
+      }
+      out = quantise(z_noisy, p_);
     }
   }
 }

@@ -13,7 +13,13 @@
 //  5. axial noise and quantisation: z + N(0, s) rounded to the nearest raw disparity, with s
 //     chosen so that the total (noise plus rounding, variance step^2/12) has the standard
 //     deviation sigma_z(z) of Nguyen et al. (measured on real, quantised output).
+//  6. hair (SurfaceMaterial::kHair, the hair cap of the room scene): the Kinect sees hair poorly;
+//     a hair pixel is dropped in whole 4x4-pixel patches with probability hair_patch_dropout
+//     and on its own with probability hair_pixel_dropout, and what remains gets extra axial
+//     noise N(0, hair_sigma_m). Its random numbers come from their own stream, so scenes
+//     without hair give the same bytes as before hair existed.
 // Noise kNone keeps only the geometry and the quantisation (no shadows, dropouts, noise).
+// The ideal (noiseless) render also yields the ground-truth label of every pixel (labels()).
 // Seeded and deterministic; buffers are allocated once, render() allocates nothing.
 #pragma once
 
@@ -36,12 +42,19 @@ struct KinectParams {
   double flying_jump_m = 0.03;
   double flying_probability = 0.3;
   double min_depth_m = 0.4, max_depth_m = 4.0;  // outside: no data
+  double hair_patch_dropout = 0.35;   // per 4x4-pixel patch of hair, per frame
+  double hair_pixel_dropout = 0.3;    // per remaining hair pixel
+  double hair_sigma_m = 0.004;        // extra axial noise on hair
 };
+
+enum class SurfaceMaterial : std::uint8_t { kSkin, kHair };
 
 // A mesh placed in the scene: vertices already in the camera frame.
 struct SceneMesh {
   std::span<const Vec3> vertices_cam;
   std::span<const Face> faces;
+  DepthRenderer::Labels labels{};  // ground truth of its pixels (default: kBackground)
+  SurfaceMaterial material = SurfaceMaterial::kSkin;
 };
 
 class KinectSimulator {
@@ -55,6 +68,8 @@ class KinectSimulator {
   const KinectParams& params() const noexcept { return p_; }
   // The noiseless depth of the last render (metres, 0 = empty), for ground-truth labels.
   const DepthRenderer& ideal() const noexcept { return camera_; }
+  // Ground-truth label per pixel of the last render (row-major, width*height), noiseless.
+  std::span<const PixelLabel> labels() const noexcept { return camera_.labels(); }
 
  private:
   bool in_projector_shadow(const Vec3& p_cam) const;

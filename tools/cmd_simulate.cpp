@@ -1,7 +1,9 @@
 // facemorph simulate --out DIR [--subject-seed N --sex f|m --fat F | --head H.ply --landmarks L.json]
 //   [--frames 150] [--yaw-deg 40] [--distance-m 0.8] [--noise kinect1|none]
 //   [--background wall|none] [--seed S] [--preview-png P.png]
-// Writes a fakenect recording of the acquisition protocol with its ground truth.
+//   [--scene clean|room] [--hand-frames A:B] [--turn-speed F] [--empty-frames N] [--labels]
+// Writes a fakenect recording of the acquisition protocol with its ground truth; with --labels
+// or any clutter also groundtruth/labels/NNNN.pgm (sim::PixelLabel per pixel) and frames.csv.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -20,7 +22,22 @@ struct SimulateOptions {
   std::string noise = "kinect1";
   std::string background = "wall";
   std::string preview_png;
+  std::string scene = "clean";
+  std::string hand_frames;  // "A:B", empty = none (room: 60:70)
+  bool labels = false;
 };
+
+// "A:B" with 0 <= A <= B, else the one-line reason.
+std::string parse_hand_frames(const std::string& text, int* first, int* last) {
+  int a = -1, b = -1, used = 0;
+  if (std::sscanf(text.c_str(), "%d:%d%n", &a, &b, &used) != 2 || used != static_cast<int>(text.size()) || a < 0 ||
+      b < a) {
+    return "--hand-frames: want A:B with 0 <= A <= B, got '" + text + "'";
+  }
+  if (first != nullptr) *first = a;
+  if (last != nullptr) *last = b;
+  return {};
+}
 
 int fail(const std::string& what, int status) {
   std::fprintf(stderr, "facemorph simulate: %s\n", what.c_str());
@@ -32,6 +49,14 @@ int run_simulate(const SimulateOptions& o) {
   if (!head) return fail(head.error().message, kExitBadInput);
   SimulationSpec spec;
   spec.acq = o.acq;
+  spec.scene = o.scene;
+  spec.labels = o.labels;
+  if (!o.hand_frames.empty()) {
+    if (const std::string e = parse_hand_frames(o.hand_frames, &spec.acq.clutter.hand_first, &spec.acq.clutter.hand_last);
+        !e.empty()) {
+      return fail(e, kExitBadInput);
+    }
+  }
   spec.noise = o.noise;
   spec.background = o.background;
   spec.preview_png = o.preview_png;
@@ -58,6 +83,23 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
       ->check(CLI::Range(-1.0, 1.0))
       ->capture_default_str();
   sub->add_option("--preview-png", o->preview_png, "write the first depth frame as a PNG");
+  sub->add_option("--scene", o->scene,
+                  "clean, or room: hair cap (seen poorly), chair back, a second person behind, the wall 2 m behind, "
+                  "a hand over frames 60:70 unless --hand-frames says otherwise; room implies --labels")
+      ->check(CLI::IsMember({"clean", "room"}))
+      ->capture_default_str();
+  sub->add_option("--hand-frames", o->hand_frames, "A:B: a hand passes 0.22 m in front of the face in frames A..B")
+      ->check([](const std::string& s) { return parse_hand_frames(s, nullptr, nullptr); });
+  sub->add_option("--turn-speed", o->acq.turn_speed, "left-right turns per session (faster turns, same amplitude)")
+      ->check(CLI::Range(0.01, 50.0))
+      ->capture_default_str();
+  sub->add_option("--empty-frames", o->acq.clutter.empty_frames,
+                  "the first N frames show nobody (the room stays; their poses.csv pose is the first real frame's)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  sub->add_flag("--labels", o->labels,
+                "write groundtruth/labels/NNNN.pgm (P5, per pixel 0 background, 1 face, 2 neck, 3 hair, 4 torso, "
+                "5 other) and groundtruth/frames.csv (frame,head_visible,hand_visible); on with any clutter");
   sub->callback([o, &chosen] { chosen = [o] { return run_simulate(*o); }; });
 }
 

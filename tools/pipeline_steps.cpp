@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <span>
+#include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -48,6 +50,24 @@ Status write_groundtruth(const std::filesystem::path& dir, const HeadModel& head
   if (auto s = write_ply(dir / "groundtruth/head.ply", head.mesh); !s) return s;
   if (auto s = write_landmarks_json(dir / "groundtruth/landmarks.json", head.landmarks); !s) return s;
   return write_file_atomic(dir / "groundtruth/poses.csv", poses_csv(tr));
+}
+
+// groundtruth/labels/NNNN.pgm: 8-bit binary PGM (maxval 255), one sim::PixelLabel value per pixel.
+Status write_label_image(const std::filesystem::path& dir, int frame, std::span<const sim::PixelLabel> labels,
+                         const Intrinsics& intr, std::string& buffer) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%04d.pgm", frame);
+  buffer = "P5\n" + std::to_string(intr.width) + " " + std::to_string(intr.height) + "\n255\n";
+  for (const sim::PixelLabel l : labels) buffer.push_back(static_cast<char>(l));
+  return write_file_atomic(dir / "groundtruth" / "labels" / name, buffer);
+}
+
+std::string frames_csv(const sim::AcquisitionParams& acq) {
+  std::string out = "frame,head_visible,hand_visible\n";
+  for (int i = 0; i < acq.frames; ++i) {
+    out += std::to_string(i) + "," + (acq.clutter.person_in(i) ? "1" : "0") + "," + (acq.clutter.hand_in(i) ? "1" : "0") + "\n";
+  }
+  return out;
 }
 
 using Clock = std::chrono::steady_clock;
@@ -107,11 +127,28 @@ double peak_rss_mb() {
 
 }  // namespace
 
+bool has_clutter(const SimulationSpec& spec) {
+  const sim::ClutterParams& c = spec.acq.clutter;
+  return spec.scene != "clean" || c.hair || c.chair || c.second_person || c.hand_first >= 0 || c.empty_frames > 0;
+}
+
 Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpec& spec, const std::filesystem::path& dir) {
   sim::KinectParams kinect;
   kinect.noise = spec.noise == "none" ? sim::NoiseModel::kNone : sim::NoiseModel::kKinect1;
   sim::AcquisitionParams acq = spec.acq;
   acq.wall = spec.background == "wall";
+  if (spec.scene == "room") {
+    acq.clutter.hair = acq.clutter.chair = acq.clutter.second_person = true;
+    acq.wall_behind_m = 2.0;
+    if (acq.clutter.hand_first < 0) {
+      acq.clutter.hand_first = 60;
+      acq.clutter.hand_last = 70;
+    }
+  }
+  if (acq.clutter.empty_frames >= acq.frames) {
+    return make_error(ErrorCode::kInvalidArgument, "--empty-frames must be below --frames");
+  }
+  const bool labels = spec.labels || has_clutter(spec);
   sim::SessionRenderer renderer(head.mesh, head.landmarks, acq, kinect);
   nlohmann::ordered_json extra;
   extra["simulated"] = true;
@@ -122,18 +159,40 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
                           {"landmarks", "groundtruth/landmarks.json"},
                           {"poses", "groundtruth/poses.csv"},
                           {"poses_convention", "head-to-camera: p_cam = R(q) p_head + t; camera x right, y down, z forward"}};
+  if (has_clutter(spec) || acq.turn_speed != 1.0) {  // only then: clean recordings stay as they were
+    extra["simulation"]["scene"] = spec.scene;
+    extra["simulation"]["turn_speed"] = acq.turn_speed;
+    extra["simulation"]["empty_frames"] = acq.clutter.empty_frames;
+    if (acq.clutter.hand_first >= 0) extra["simulation"]["hand_frames"] = {acq.clutter.hand_first, acq.clutter.hand_last};
+  }
+  if (labels) {
+    extra["groundtruth"]["labels"] = "groundtruth/labels/NNNN.pgm";
+    extra["groundtruth"]["labels_convention"] =
+        "P5 8-bit, one value per pixel: 0 background/wall, 1 face, 2 neck, 3 hair, 4 torso, 5 other object";
+    extra["groundtruth"]["frames"] = "groundtruth/frames.csv";
+  }
   RecordingSidecar sidecar;
   sidecar.intrinsics = kinect.intrinsics;
   sidecar.sidecar_json_extra = extra.dump();
   auto writer = FakenectWriter::create(dir, sidecar);
   if (!writer) return std::move(writer).error();
   if (auto s = write_groundtruth(dir, head, renderer.trajectory()); !s) return std::move(s).error();
+  std::string label_bytes;
+  if (labels) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir / "groundtruth" / "labels", ec);
+    if (ec) return make_error(ErrorCode::kIo, "cannot create " + (dir / "groundtruth" / "labels").string() + ": " + ec.message());
+    if (auto s = write_file_atomic(dir / "groundtruth" / "frames.csv", frames_csv(acq)); !s) return std::move(s).error();
+  }
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) *
                                  static_cast<std::size_t>(kinect.intrinsics.height));
   for (int i = 0; i < renderer.num_frames(); ++i) {
     renderer.render(i, raw);
     const double t = renderer.trajectory().time_s[static_cast<std::size_t>(i)];
     if (auto s = writer->write_depth(raw, t, static_cast<std::uint32_t>(i) * 2000000u); !s) return std::move(s).error();
+    if (labels) {
+      if (auto s = write_label_image(dir, i, renderer.labels(), kinect.intrinsics, label_bytes); !s) return std::move(s).error();
+    }
     if (i == 0 && !spec.preview_png.empty()) {
       const auto img = sim::depth_preview(raw, 0.5, 2.5);
       if (auto s = write_png(spec.preview_png, img, kinect.intrinsics.width, kinect.intrinsics.height, 1); !s) {

@@ -19,7 +19,13 @@ struct SimulationSpec {
   std::string noise = "kinect1";     // kinect1 | none
   std::string background = "wall";   // wall | none
   std::string preview_png;           // first depth frame as PNG, if set
+  std::string scene = "clean";       // clean | room (hair cap, chair, second person, wall 2 m behind, hand 60:70)
+  bool labels = false;               // write groundtruth/labels/NNNN.pgm and frames.csv (always with clutter)
 };
+
+// True when the recording carries clutter (room scene, a hand, empty frames): then the label
+// images and frames.csv are written whatever `labels` says.
+bool has_clutter(const SimulationSpec& spec);
 
 // Writes the fakenect recording of `head` under `dir` (which must not hold one), with its
 // sidecar and ground truth. Returns the number of frames written.

@@ -33,6 +33,30 @@ done
 [ "$(wc -l <"$work/a/groundtruth/poses.csv")" -eq 4 ] && ok "poses.csv rows" || bad "poses.csv rows"
 expect_status simulate-own-head 0 simulate --out "$work/d" --frames 2 --head "$work/h.ply" --landmarks "$work/h.json" --noise none --background none
 
+# Clutter: the room scene with labels, a hand and empty frames on a handful of frames.
+expect_status simulate-room 0 simulate --out "$work/r" --frames 4 --subject-seed 4 --seed 11 --scene room --labels \
+  --hand-frames 2:3 --empty-frames 1 --turn-speed 2 --yaw-deg 60
+n_labels=$(ls "$work/r/groundtruth/labels" 2>/dev/null | wc -l)
+[ "$n_labels" -eq 4 ] && [ -s "$work/r/groundtruth/labels/0003.pgm" ] && ok "room: four label images" || bad "room: $n_labels label images"
+label_check=ok
+for f in "$work/r/groundtruth/labels/"*.pgm; do
+  [ "$(head -c 15 "$f")" = "$(printf 'P5\n640 480\n255\n')" ] || { label_check="$f: header"; break; }
+  [ "$(wc -c <"$f")" -eq $((15 + 640 * 480)) ] || { label_check="$f: size"; break; }
+  top=$(tail -c +16 "$f" | od -An -tu1 -v | tr -s ' ' '\n' | sed '/^$/d' | sort -un | tail -1)
+  [ "$top" -le 5 ] || { label_check="$f: value $top"; break; }
+done
+[ "$label_check" = ok ] && ok "room: PGM headers, values <= 5" || bad "room labels: $label_check"
+[ "$(sed -n 2p "$work/r/groundtruth/frames.csv")" = "0,0,0" ] && [ "$(sed -n 4p "$work/r/groundtruth/frames.csv")" = "2,1,1" ] \
+  && ok "room: frames.csv" || bad "room: frames.csv $(head -c 200 "$work/r/groundtruth/frames.csv")"
+[ "$(sed -n 2p "$work/r/groundtruth/poses.csv" | cut -d, -f3-)" = "$(sed -n 3p "$work/r/groundtruth/poses.csv" | cut -d, -f3-)" ] \
+  && ok "room: empty frame has the first real pose" || bad "room: empty frame pose"
+[ ! -e "$work/a/groundtruth/labels" ] && ok "clean: no labels unless asked" || bad "clean recording has labels"
+expect_status simulate-bad-hand 2 simulate --out "$work/h1" --frames 4 --hand-frames 9:3
+expect_status simulate-bad-hand-text 2 simulate --out "$work/h2" --frames 4 --hand-frames x
+expect_status simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
+expect_status simulate-bad-scene 2 simulate --out "$work/h4" --frames 4 --scene bogus
+expect_status simulate-all-empty 2 simulate --out "$work/h5" --frames 4 --empty-frames 4
+
 expect_status simulate-existing 2 simulate --out "$work/a" --frames 2
 expect_status simulate-bad-noise 2 simulate --out "$work/e" --noise kinect2
 expect_status simulate-head-without-landmarks 2 simulate --out "$work/f" --head "$work/h.ply"
