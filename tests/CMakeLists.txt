@@ -49,7 +49,7 @@ fm_add_test(fm_test_storage_files
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
-          sim/session_clutter_test.cpp
+          sim/session_clutter_test.cpp sim/session_allocation_test.cpp
   LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim)
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)
