@@ -10,6 +10,8 @@
 #include "algo/pose/head_tracker.h"
 #include "algo/recon/preprocess.h"
 #include "drivers/depth/fakenect_recording.h"
+#include "sim/head_generator.h"
+#include "sim/labels.h"
 #include "storage/files/pgm_image.h"
 #include "tools/csv_table.h"
 #include "tools/pipeline_steps.h"
@@ -68,10 +70,25 @@ struct AngleErrors {
 }  // namespace
 
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
-  std::vector<Vec3> pts(static_cast<std::size_t>(m.num_surface_points));
-  for (std::int32_t i = 0; i < m.num_surface_points; ++i) pts[static_cast<std::size_t>(i)] = m.mean.segment<3>(3 * i);
+  // Regions from the generator's template (the SSM's points are template vertices): face and
+  // neck kept, hair (the forehead above the hairline) dropped. A model from other meshes (its
+  // template vertices beyond the generator's) falls back to the chin-height split.
+  const std::span<const sim::PixelLabel> labels = sim::template_vertex_regions();
+  bool generator_template = true;
+  for (const VertexId v : m.template_vertex) generator_template = generator_template && v >= 0 && static_cast<std::size_t>(v) < labels.size();
+  std::vector<Vec3> pts;
+  std::vector<pose::FaceRegion> regions;
+  for (std::int32_t i = 0; i < m.num_surface_points; ++i) {
+    const Vec3 p = m.mean.segment<3>(3 * i);
+    if (generator_template) {
+      const sim::PixelLabel l = labels[static_cast<std::size_t>(m.template_vertex[static_cast<std::size_t>(i)])];
+      if (l != sim::PixelLabel::kFace && l != sim::PixelLabel::kNeck) continue;
+      regions.push_back(l == sim::PixelLabel::kFace ? pose::FaceRegion::kFace : pose::FaceRegion::kNeck);
+    }
+    pts.push_back(p);
+  }
   const Vec3 chin = m.mean.segment<3>(3 * (m.num_surface_points + 3));
-  return pose::make_face_model(pts, chin);
+  return pose::make_face_model(pts, chin, regions);
 }
 
 Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model) {

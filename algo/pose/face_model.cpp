@@ -4,11 +4,16 @@
 
 namespace fm::pose {
 
-Result<FaceModel> make_face_model(std::span<const Vec3> points_head, const Vec3& chin_head, const FaceModelParams& p) {
+Result<FaceModel> make_face_model(std::span<const Vec3> points_head, const Vec3& chin_head,
+                                  std::span<const FaceRegion> regions, const FaceModelParams& p) {
+  if (!regions.empty() && regions.size() != points_head.size()) {
+    return make_error(ErrorCode::kInvalidArgument, "face model: regions and points differ in number");
+  }
   FaceModel m;
   m.spacing_m = p.spacing_m;
   const double r2 = static_cast<double>(p.normal_radius_m) * static_cast<double>(p.normal_radius_m);
-  for (const Vec3& x : points_head) {
+  for (std::size_t k = 0; k < points_head.size(); ++k) {
+    const Vec3& x = points_head[k];
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     int n = 0;
     for (const Vec3& y : points_head) {
@@ -29,7 +34,9 @@ Result<FaceModel> make_face_model(std::span<const Vec3> points_head, const Vec3&
     if (nrm.dot(x - axis_point) < 0) nrm = -nrm;
     m.points.push_back(x.cast<float>());
     m.normals.push_back(nrm.normalized().cast<float>());
-    m.region.push_back(x.y() < chin_head.y() - p.neck_below_chin_m ? FaceRegion::kNeck : FaceRegion::kFace);
+    m.region.push_back(!regions.empty()                                ? regions[k]
+                       : x.y() < chin_head.y() - p.neck_below_chin_m ? FaceRegion::kNeck
+                                                                     : FaceRegion::kFace);
   }
   if (m.points.size() < 100) return make_error(ErrorCode::kInvalidArgument, "face model: fewer than 100 usable points");
   return m;

@@ -37,9 +37,11 @@ struct FaceModelParams {
 };
 
 // Normals by a local plane fit (PCA over the neighbours within normal_radius_m), oriented away
-// from the head's vertical axis behind the face (x = 0, z = -0.02 m). Errors: kInvalidArgument
-// (fewer than 100 points kept). Cost O(n^2) (n ~ 3000: a few ms, once). Allocates; deterministic.
+// from the head's vertical axis behind the face (x = 0, z = -0.02 m). regions: per point, or
+// empty to split face / neck at the chin's height (neck_below_chin_m). Errors:
+// kInvalidArgument (fewer than 100 points kept, regions of another size). Cost O(n^2)
+// (n ~ 3000: a few ms, once). Allocates; deterministic.
 Result<FaceModel> make_face_model(std::span<const Vec3> points_head, const Vec3& chin_head,
-                                  const FaceModelParams& p = {});
+                                  std::span<const FaceRegion> regions = {}, const FaceModelParams& p = {});
 
 }  // namespace fm::pose
