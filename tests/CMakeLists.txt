@@ -46,8 +46,9 @@ fm_add_test(fm_test_features
   LIBS fm_algo_features fm_sim LABELS algo)
 fm_add_test(fm_test_storage_files
   SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp storage/shape_model_file_test.cpp
-          storage/pgm_image_test.cpp
+          storage/pgm_image_test.cpp storage/face_model_file_test.cpp
   LIBS fm_storage_files LABELS storage)
+target_compile_definitions(fm_test_storage_files PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
           sim/session_clutter_test.cpp sim/session_allocation_test.cpp
@@ -101,4 +102,4 @@ target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SO
 fm_add_test(fm_test_pose
   SOURCES algo/pose/pose_test.cpp
   LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo)
-target_compile_definitions(fm_test_pose PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
+target_compile_definitions(fm_test_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")

@@ -2,7 +2,7 @@
 add_library(fm_tools_lib STATIC cmd_features.cpp cmd_demo.cpp measurement_report.cpp
   cmd_study.cpp csv_table.cpp study_report.cpp
   cmd_simulate.cpp cmd_head.cpp head_options.cpp cmd_reconstruct.cpp cmd_compare.cpp pipeline_steps.cpp
-  landmark_steps.cpp cmd_ssm.cpp cmd_scan.cpp cmd_landmark_study.cpp cmd_pose.cpp pose_steps.cpp)
+  landmark_steps.cpp cmd_ssm.cpp cmd_scan.cpp cmd_landmark_study.cpp cmd_pose.cpp pose_steps.cpp cmd_pose_model.cpp)
 target_include_directories(fm_tools_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(fm_tools_lib
   PUBLIC fm_algo_features fm_algo_stats fm_storage_files fm_sim fm_drv_depth fm_algo_recon fm_algo_surface fm_algo_ssm fm_algo_pose nlohmann_json::nlohmann_json CLI11::CLI11
@@ -17,4 +17,12 @@ set(FM_SHAPE_MODEL ${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm)
 if(EXISTS ${FM_SHAPE_MODEL})
   configure_file(${FM_SHAPE_MODEL} ${CMAKE_CURRENT_BINARY_DIR}/face_model.fmssm COPYONLY)
   install(FILES ${FM_SHAPE_MODEL} DESTINATION share/facemorph)
+endif()
+
+# The generic face model of the pose stage (issue 6), built by `facemorph pose-model-build`
+# (data/pose/README.md) and committed; found like the shape model.
+set(FM_POSE_MODEL ${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm)
+if(EXISTS ${FM_POSE_MODEL})
+  configure_file(${FM_POSE_MODEL} ${CMAKE_CURRENT_BINARY_DIR}/head_model.fmhm COPYONLY)
+  install(FILES ${FM_POSE_MODEL} DESTINATION share/facemorph)
 endif()

@@ -1,4 +1,4 @@
-// facemorph pose DIR [--json] [--profile-json F] [--model FILE]
+// facemorph pose DIR [--json] [--profile-json F] [--model FILE.fmhm | --ssm-model FILE.fmssm]
 // A recording -> head pose + Kalman filter + face/neck segmentation per frame; with ground
 // truth, the errors against it (docs/pose.md).
 #include <cstdio>
@@ -14,7 +14,7 @@ namespace fm::tools {
 namespace {
 
 struct PoseOptions {
-  std::string dir, profile_json, model;
+  std::string dir, profile_json, model, ssm_model, frames_csv;
   bool json = false;
 };
 
@@ -24,16 +24,25 @@ int fail(const std::string& what, int status) {
 }
 
 int run_pose(const PoseOptions& o) {
-  auto ssm = load_shape_model(o.model);
-  if (!ssm) return fail(ssm.error().message, kExitBadInput);
-  auto model = face_model_from_ssm(ssm->model);
+  Result<pose::FaceModel> model = make_error(ErrorCode::kNotFound, "no model");
+  if (!o.ssm_model.empty()) {
+    auto ssm = load_shape_model(o.ssm_model);
+    if (!ssm) return fail(ssm.error().message, kExitBadInput);
+    model = face_model_from_ssm(ssm->model);
+  } else {
+    model = load_face_model(o.model);
+  }
   if (!model) return fail(model.error().message, kExitBadInput);
-  auto run = run_pose_recording(o.dir, *model);
+  std::string csv;
+  auto run = run_pose_recording(o.dir, *model, o.frames_csv.empty() ? nullptr : &csv);
   if (!run) return fail(run.error().message, kExitBadInput);
   if (o.json) {
     std::printf("%s\n", run->report.dump(2).c_str());
   } else {
     std::printf("facemorph pose: %s\n", run->summary.c_str());
+  }
+  if (!o.frames_csv.empty()) {
+    if (auto s = write_file_atomic(o.frames_csv, csv); !s) return fail(s.error().message, kExitBadInput);
   }
   if (!o.profile_json.empty()) {
     if (auto s = write_file_atomic(o.profile_json, run->report.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);
@@ -49,7 +58,9 @@ void add_pose_command(CLI::App& app, Runner& chosen) {
   sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
   sub->add_flag("--json", o->json, "print the report as JSON");
   sub->add_option("--profile-json", o->profile_json, "write the report (errors, rates, timings) as JSON");
-  sub->add_option("--model", o->model, "face shape model whose mean is the generic face (default: face_model.fmssm)");
+  sub->add_option("--model", o->model, "generic face model (.fmhm, facemorph pose-model-build; default head_model.fmhm)");
+  sub->add_option("--frames-csv", o->frames_csv, "write per-frame results (found, state, trusted, fit quality, pose, mask size)");
+  sub->add_option("--ssm-model", o->ssm_model, "use this face shape model's mean (.fmssm) as the generic face instead");
   sub->callback([o, &chosen] { chosen = [o] { return run_pose(*o); }; });
 }
 

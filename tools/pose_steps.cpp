@@ -1,9 +1,11 @@
 #include "tools/pose_steps.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <vector>
 
@@ -12,6 +14,7 @@
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/head_generator.h"
 #include "sim/labels.h"
+#include "storage/files/face_model_file.h"
 #include "storage/files/pgm_image.h"
 #include "tools/csv_table.h"
 #include "tools/pipeline_steps.h"
@@ -69,6 +72,22 @@ struct AngleErrors {
 
 }  // namespace
 
+Result<pose::FaceModel> load_face_model(const std::string& explicit_path) {
+  namespace fs = std::filesystem;
+  if (!explicit_path.empty()) return read_face_model(explicit_path);
+  if (const char* env = std::getenv(kFaceModelEnv); env != nullptr && *env != '\0') return read_face_model(env);
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  const fs::path dir = ec ? fs::path() : exe.parent_path();
+  std::string looked;
+  for (const fs::path& c : {dir / kFaceModelFileName, dir / ".." / "share" / "facemorph" / kFaceModelFileName}) {
+    if (!dir.empty() && fs::is_regular_file(c, ec)) return read_face_model(c);
+    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
+  }
+  return make_error(ErrorCode::kNotFound, std::string("no face model: give --model FILE or set ") + kFaceModelEnv + " (looked in " +
+                                              looked + "; build one with facemorph pose-model-build)");
+}
+
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   // Regions from the generator's template (the SSM's points are template vertices): face and
   // neck kept, hair (the forehead above the hairline) dropped. A model from other meshes (its
@@ -91,7 +110,7 @@ Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   return pose::make_face_model(pts, chin, regions);
 }
 
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model) {
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv) {
   auto src = ReplaySource::open(dir);
   if (!src) return std::move(src).error();
   const std::size_t frames = (*src)->num_frames();
@@ -114,6 +133,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   int visible_frames = 0, detected = 0, trusted_visible = 0, empty_frames = 0, false_detections = 0, false_trusted = 0;
   int rejected = 0, label_frames = 0;
   long long tp = 0, fp = 0, fn = 0;
+  std::array<long long, 8> fp_by_label{};
   double prev_t = 0;
   for (std::size_t k = 0; k < frames; ++k) {
     auto meta = (*src)->read(raw);
@@ -128,6 +148,17 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
     const auto t2 = Clock::now();
     preprocess_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     track_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    if (frames_csv != nullptr) {
+      if (k == 0) *frames_csv = "frame,candidate,found,state,trusted,rms_mm,inlier_share,free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m,mask_pixels\n";
+      char line[320];
+      const pose::Vec3f t = r.filtered.T_cam_head.translation();
+      std::snprintf(line, sizeof line, "%zu,%d,%d,%s,%d,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%d\n", k, r.candidate ? 1 : 0,
+                    r.measurement.found ? 1 : 0, pose::filter_state_name(r.filtered.state), r.filtered.trusted ? 1 : 0,
+                    r.measurement.rms_m * 1e3, r.measurement.inlier_share, r.measurement.free_space_share,
+                    r.filtered.angles.yaw * kRadToDeg, r.filtered.angles.pitch * kRadToDeg, r.filtered.angles.roll * kRadToDeg,
+                    t.x(), t.y(), t.z(), r.segment.pixels);
+      *frames_csv += line;
+    }
     const bool is_visible = visible->empty() ? !truth->empty() : (*visible)[k] != 0;
     if (r.filtered.rejected) ++rejected;
     if (is_visible) {
@@ -160,6 +191,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
         const bool m = mask[i] != 0;
         tp += m && truth_fn;
         fp += m && !truth_fn;
+        if (m && !truth_fn) ++fp_by_label[std::min<std::size_t>(img->pixels[i], 7)];
         fn += !m && truth_fn;
       }
     }
@@ -181,7 +213,9 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   if (label_frames > 0) {
     j["segmentation"] = {{"frames", label_frames},
                          {"precision", tp + fp > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 0.0},
-                         {"recall", tp + fn > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fn) : 0.0}};
+                         {"recall", tp + fn > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fn) : 0.0},
+                         {"false_positive_pixels", {{"background", fp_by_label[0]}, {"hair", fp_by_label[3]},
+                                                    {"torso", fp_by_label[4]}, {"other", fp_by_label[5]}}}};
   }
   j["timing_ms"] = {{"pose_kalman_segmentation", stats(track_ms)}, {"load_raw", stats(preprocess_ms)}};
   char buf[512];

@@ -14,6 +14,14 @@
 
 namespace fm::tools {
 
+inline constexpr const char* kFaceModelFileName = "head_model.fmhm";
+inline constexpr const char* kFaceModelEnv = "FACEMORPH_POSE_MODEL";
+
+// The generic face model: `explicit_path` if given, else $FACEMORPH_POSE_MODEL, else
+// head_model.fmhm next to the facemorph binary (the build copies it there), else
+// ../share/facemorph/ from the binary. Errors: kNotFound naming the places looked at; the file's.
+Result<pose::FaceModel> load_face_model(const std::string& explicit_path);
+
 // The face model from the SSM mean (its surface points and its chin landmark, head frame).
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
 
@@ -23,6 +31,8 @@ struct PoseRun {
 };
 
 // Errors: the recording's own (kIo, kParse, kNotFound), malformed ground truth (kParse).
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model);
+// frames_csv (optional): per frame: frame,candidate,found,state,trusted,rms_mm,inlier_share,
+// free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m (filtered pose), mask_pixels.
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv = nullptr);
 
 }  // namespace fm::tools

@@ -22,9 +22,11 @@
 namespace fm::pose {
 
 struct SegmentParams {
-  float splat_scale = 0.75f;   // splat half-size = splat_scale * (model spacing in pixels), >= 1 px
+  float splat_scale = 0.5f;    // splat half-size = splat_scale * (model spacing in pixels), >= 1 px
   int close_radius_px = 3;     // closing: dilate then erode by this (square structuring element)
-  int erode_px = 1;            // then erode the closed mask (the splats overshoot the outline)
+  int erode_px = 3;            // then erode the closed mask: the splats and the closing overshoot the
+                               // model's outline by ~3 px, onto the hair and the shoulders (measured:
+                               // precision 0.94 -> 0.98 on the room scene, recall 0.951 -> 0.945)
   float band_front_m = 0.015f;  // measured depth may be this much nearer than the model ...
   float band_back_m = 0.030f;   // ... or this much farther (the generic model is not the person)
   bool include_neck = true;

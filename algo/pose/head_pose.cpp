@@ -46,6 +46,7 @@ HeadPoseEstimator::HeadPoseEstimator(const FaceModel& model, const HeadPoseParam
   int k = 0;
   for (std::size_t i = 0; i < model.size(); ++i) {
     if (model.region[i] != FaceRegion::kFace) continue;
+    if (model.normals[i].z() < p_.min_normal_z || std::fabs(model.points[i].x()) > p_.max_abs_x_m) continue;
     if (k++ % p_.model_stride != 0) continue;
     points_.push_back(model.points[i]);
     normals_.push_back(model.normals[i]);

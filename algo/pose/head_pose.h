@@ -23,6 +23,11 @@ namespace fm::pose {
 struct HeadPoseParams {
   std::array<float, 5> yaw_hypotheses_deg{0.0f, -30.0f, 30.0f, -60.0f, 60.0f};
   int model_stride = 2;             // every n-th face point of the model
+  // Pose points: the front of the face only (face region, normal z above min_normal_z, |x|
+  // below max_abs_x_m): the ears and the sides of the head differ most between people, and
+  // with them the fit to another person jumped by 30+ deg in yaw (measured).
+  float min_normal_z = 0.3f;
+  float max_abs_x_m = 0.065f;
   int iterations = 14;              // per hypothesis
   int refine_iterations = 8;        // from a prior
   float max_dist_start_m = 0.06f;   // correspondence rejection, shrinking geometrically to ...

@@ -10,4 +10,4 @@ target_compile_definitions(fm_bench_landmarks PRIVATE FM_SHAPE_MODEL_FILE="${PRO
 
 add_executable(fm_bench_pose bench_pose.cpp)
 target_link_libraries(fm_bench_pose PRIVATE fm_algo_pose fm_storage_files fm_sim benchmark::benchmark fm_warnings)
-target_compile_definitions(fm_bench_pose PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
+target_compile_definitions(fm_bench_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")

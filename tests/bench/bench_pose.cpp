@@ -12,7 +12,7 @@
 #include "sim/acquisition.h"
 #include "sim/head_generator.h"
 #include "sim/kinect_simulator.h"
-#include "storage/files/shape_model_file.h"
+#include "storage/files/face_model_file.h"
 
 namespace {
 
@@ -26,11 +26,7 @@ struct Scene {
 const Scene& scene() {
   static const Scene s = [] {
     Scene sc;
-    auto ssm = read_shape_model(FM_SHAPE_MODEL_FILE);
-    if (!ssm) std::abort();
-    std::vector<Vec3> pts(static_cast<std::size_t>(ssm->num_surface_points));
-    for (std::int32_t i = 0; i < ssm->num_surface_points; ++i) pts[static_cast<std::size_t>(i)] = ssm->mean.segment<3>(3 * i);
-    auto m = pose::make_face_model(pts, ssm->mean.segment<3>(3 * (ssm->num_surface_points + 3)));
+    auto m = read_face_model(FM_FACE_MODEL_FILE);
     if (!m) std::abort();
     sc.model = std::move(*m);
     const sim::GeneratedHead head = sim::generate_head(sim::HeadParams{});

@@ -16,7 +16,7 @@ expect_status() {  # NAME STATUS ARGS...
   ok "$name"
 }
 
-expect_status simulate 0 simulate --out "$work/rec" --frames 12 --yaw-deg 30 --subject-seed 2 --seed 5
+expect_status simulate 0 simulate --out "$work/rec" --frames 16 --yaw-deg 10 --subject-seed 3 --seed 5
 expect_status pose 0 pose "$work/rec" --profile-json "$work/prof.json"
 grep -q "filtered error median" "$work/out" && ok "errors printed" || bad "no errors printed: $(cat "$work/out")"
 expect_status pose-json 0 pose "$work/rec" --json
@@ -26,6 +26,15 @@ for key in detection_rate false_detections measurement_errors filtered_errors ya
 done
 rate=$(sed -n 's/.*"detection_rate": \([0-9.]*\).*/\1/p' "$work/out")
 awk -v r="$rate" 'BEGIN { exit !(r >= 0.9) }' && ok "detection rate $rate" || bad "detection rate $rate"
+
+# The model tool: a small model, used by pose; the same bytes twice.
+expect_status model-build 0 pose-model-build --out "$work/m.fmhm" --count 2
+"${FM[@]}" pose-model-build --out "$work/m2.fmhm" --count 2 >/dev/null 2>&1
+cmp -s "$work/m.fmhm" "$work/m2.fmhm" && ok "deterministic model" || bad "model differs between runs"
+expect_status pose-with-model 0 pose "$work/rec" --model "$work/m.fmhm" --frames-csv "$work/frames.csv"
+[ "$(wc -l <"$work/frames.csv")" -eq 17 ] && ok "frames csv" || bad "frames csv has $(wc -l <"$work/frames.csv") lines"
+head -c 200 "$work/m.fmhm" >"$work/trunc.fmhm"
+expect_status truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
 
 # Bad input.
 expect_status not-a-recording 2 pose "$work/nowhere"

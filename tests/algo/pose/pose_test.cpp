@@ -1,5 +1,5 @@
 // Head pose, pose filter and segmentation (issue 6) on simulated Kinect frames of a generator
-// head (fm_sim, in memory), with the committed face shape model's mean as the generic face.
+// head (fm_sim, in memory), with the committed generic face model (data/pose/head_model.fmhm).
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -15,7 +15,7 @@
 #include "sim/acquisition.h"
 #include "sim/head_generator.h"
 #include "sim/kinect_simulator.h"
-#include "storage/files/shape_model_file.h"
+#include "storage/files/face_model_file.h"
 
 // A counting global operator new (STYLE G5): counts only while g_count_allocations is set.
 namespace {
@@ -47,11 +47,7 @@ struct World {
 const World& world() {
   static const World w = [] {
     World out;
-    auto ssm = read_shape_model(FM_SHAPE_MODEL_FILE);
-    EXPECT_TRUE(ssm.ok());
-    std::vector<Vec3> pts(static_cast<std::size_t>(ssm->num_surface_points));
-    for (std::int32_t i = 0; i < ssm->num_surface_points; ++i) pts[static_cast<std::size_t>(i)] = ssm->mean.segment<3>(3 * i);
-    auto m = make_face_model(pts, ssm->mean.segment<3>(3 * (ssm->num_surface_points + 3)));
+    auto m = read_face_model(FM_FACE_MODEL_FILE);
     EXPECT_TRUE(m.ok());
     out.model = std::move(*m);
     out.head = sim::generate_head(sim::HeadParams{sim::Sex::kMale, 7, 0.3, 1.0});
@@ -217,7 +213,8 @@ TEST(FaceSegmenter, DropsABoxInFrontOfTheFaceAndTheShoulders) {
       ASSERT_GT(z, 0.0f);
       const Vec3 p = T_head_cam * li.backproject(u, v, z).cast<double>();
       on_box += p.z() > nose.z() + 0.03;
-      below_neck += p.y() < chin.y() - 0.07;
+      // The shoulders (off the neck tube, ~6 cm radius, below its base) and the chest.
+      below_neck += (p.y() < chin.y() - 0.05 && std::fabs(p.x()) > 0.085) || p.y() < chin.y() - 0.14;
       face += p.z() < nose.z() + 0.005;
     }
   }
