@@ -101,13 +101,13 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
   }
 }
 
-SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose& T_cam_head) noexcept {
+SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale) noexcept {
   FM_ASSERT(depth_m.size() == mask_.size(), "FaceSegmenter::segment: depth size differs from the intrinsics");
   clear_box(last_box_);
   const int w = li_.width, h = li_.height;
   recon::PixelBox box{w, h, -1, -1};
   for (std::size_t i = 0; i < points_.size(); ++i) {
-    const Vec3f p = T_cam_head * points_[i];
+    const Vec3f p = T_cam_head.linear() * (scale * points_[i]) + T_cam_head.translation();
     const Vec3f n = T_cam_head.linear() * normals_[i];
     if (p.z() <= 0.1f || n.dot(p) >= 0.0f) continue;
     const float fu = li_.fx * p.x() / p.z() + li_.cx, fv = li_.fy * p.y() / p.z() + li_.cy;

@@ -22,11 +22,12 @@
 namespace fm::pose {
 
 struct SegmentParams {
-  float splat_scale = 0.5f;    // splat half-size = splat_scale * (model spacing in pixels), >= 1 px
+  float splat_scale = 0.75f;   // splat half-size = splat_scale * (model spacing in pixels), >= 1 px
   int close_radius_px = 3;     // closing: dilate then erode by this (square structuring element)
-  int erode_px = 3;            // then erode the closed mask: the splats and the closing overshoot the
-                               // model's outline by ~3 px, onto the hair and the shoulders (measured:
-                               // precision 0.94 -> 0.98 on the room scene, recall 0.951 -> 0.945)
+  int erode_px = 1;            // then erode the closed mask: the splats and the closing overshoot the
+                               // model's outline onto the hair and the shoulders (room scene, with the
+                               // scaled model: erode 1 / splat 0.75: precision 0.993, recall 0.928;
+                               // erode 1 / splat 0.5: 0.997, 0.912)
   float band_front_m = 0.015f;  // measured depth may be this much nearer than the model ...
   float band_back_m = 0.030f;   // ... or this much farther (the generic model is not the person)
   bool include_neck = true;
@@ -43,7 +44,8 @@ class FaceSegmenter {
   FaceSegmenter(const Intrinsics& intr, const FaceModel& model, const SegmentParams& p = {});
 
   // depth_m: level-0 depth (metres, 0 = invalid), width*height. Pre: size matches (FM_ASSERT).
-  SegmentResult segment(std::span<const float> depth_m, const Pose& T_cam_head) noexcept;
+  // scale: of the model, as the pose fit found it (p_cam = T_cam_head * (scale * p_model)).
+  SegmentResult segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale = 1.0f) noexcept;
 
   // Empties the mask (a frame without a pose).
   void clear() noexcept;

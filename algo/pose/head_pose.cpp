@@ -54,26 +54,28 @@ HeadPoseEstimator::HeadPoseEstimator(const FaceModel& model, const HeadPoseParam
 }
 
 HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                int iterations, bool shrink) const noexcept {
+                                float scale, int iterations, bool shrink) const noexcept {
+  float s = scale;
   const float cos_max = std::cos(p_.max_normal_angle_deg * kDegToRad);
   Pose T = initial;
   const float ratio = iterations > 1 ? std::pow(p_.max_dist_end_m / p_.max_dist_start_m, 1.0f / static_cast<float>(iterations - 1)) : 1.0f;
   float tau = shrink ? p_.max_dist_start_m : p_.max_dist_end_m * 2.0f;
   for (int it = 0; it < iterations; ++it) {
-    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    Eigen::Matrix<double, 7, 7> A = Eigen::Matrix<double, 7, 7>::Zero();
+    Eigen::Matrix<double, 7, 1> b = Eigen::Matrix<double, 7, 1>::Zero();
     int n = 0;
     const Vec3f c = T.translation();
     for (std::size_t i = 0; i < points_.size(); ++i) {
-      const Vec3f p_cam = T * points_[i];
+      const Vec3f p_cam = T.linear() * (s * points_[i]) + c;
       const Vec3f n_cam = T.linear() * normals_[i];
       if (!faces_camera(p_cam, n_cam)) continue;
       const Association a = associate(map, li, p_cam, n_cam, cos_max);
       if (!a.ok || (a.p_cam - a.q).norm() > tau) continue;
       const float r = a.nq.dot(a.p_cam - a.q);
-      Eigen::Matrix<double, 6, 1> J;
+      Eigen::Matrix<double, 7, 1> J;
       J.head<3>() = (a.p_cam - c).cross(a.nq).cast<double>();
-      J.tail<3>() = a.nq.cast<double>();
+      J.segment<3>(3) = a.nq.cast<double>();
+      J(6) = p_.estimate_scale ? static_cast<double>(a.nq.dot(a.p_cam - c)) : 0.0;
       A.selfadjointView<Eigen::Lower>().rankUpdate(J);
       b -= J * static_cast<double>(r);
       ++n;
@@ -81,13 +83,18 @@ HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::L
     if (n < 6) break;
     A = A.selfadjointView<Eigen::Lower>();
     A.diagonal().array() += static_cast<double>(p_.damping) * static_cast<double>(n);
-    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
+    // Prior on log scale towards 0 (scale 1); without scale estimation the 7th unknown is pinned.
+    const double wp = p_.estimate_scale ? static_cast<double>(p_.scale_prior) * static_cast<double>(n) * 1e-4 : 1.0;
+    A(6, 6) += wp;
+    b(6) -= wp * static_cast<double>(std::log(s));
+    const Eigen::Matrix<double, 7, 1> x = A.ldlt().solve(b);
     if (!x.allFinite()) break;
     const Eigen::Vector3f w = x.head<3>().cast<float>();
     const float angle = w.norm();
     const Eigen::Matrix3f dR = angle > 0 ? Eigen::AngleAxisf(angle, w / angle).toRotationMatrix() : Eigen::Matrix3f::Identity();
     T.linear() = dR * T.linear();
-    T.translation() += x.tail<3>().cast<float>();
+    T.translation() += x.segment<3>(3).cast<float>();
+    s = std::fmin(p_.max_scale, std::fmax(p_.min_scale, s * std::exp(static_cast<float>(x(6)))));
     // Re-orthonormalise (float drift over many steps).
     const Eigen::Quaternionf q(T.linear());
     T.linear() = q.normalized().toRotationMatrix();
@@ -96,10 +103,11 @@ HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::L
   // Score at the final pose.
   HeadPose out;
   out.T_cam_head = T;
+  out.scale = s;
   int facing = 0, visible = 0, inliers = 0, free_space = 0;
   double sse = 0;
   for (std::size_t i = 0; i < points_.size(); ++i) {
-    const Vec3f p_cam = T * points_[i];
+    const Vec3f p_cam = T.linear() * (s * points_[i]) + T.translation();
     const Vec3f n_cam = T.linear() * normals_[i];
     if (!faces_camera(p_cam, n_cam) || p_cam.z() <= 0.1f) continue;
     ++facing;
@@ -137,7 +145,7 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
     Pose T0 = Pose::Identity();
     T0.linear() = rotation_from_angles(a);
     T0.translation() = head_centre_cam;
-    HeadPose r = fit(map, li, T0, p_.iterations, true);
+    HeadPose r = fit(map, li, T0, 1.0f, p_.iterations, true);
     r.hypothesis = static_cast<int>(h);
     // Score: inliers weighted by their share (many points, well explained) -- a wrong yaw can
     // explain a few points tightly, the right one explains most of the visible face.
@@ -151,8 +159,8 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
 }
 
 HeadPose HeadPoseEstimator::refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                   int iterations) const noexcept {
-  return fit(map, li, initial, iterations < 0 ? p_.refine_iterations : iterations, false);
+                                   float scale, int iterations) const noexcept {
+  return fit(map, li, initial, scale, iterations < 0 ? p_.refine_iterations : iterations, false);
 }
 
 }  // namespace fm::pose

@@ -33,7 +33,14 @@ struct HeadPoseParams {
   float max_dist_start_m = 0.06f;   // correspondence rejection, shrinking geometrically to ...
   float max_dist_end_m = 0.010f;
   float max_normal_angle_deg = 50.0f;
-  float damping = 1e-6f;            // Levenberg term on the 6x6 system
+  float damping = 1e-6f;            // Levenberg term on the normal equations
+  // Scale: the generic face is the mean; a person's face is up to ~15 % larger or smaller, and
+  // a rigid fit absorbs the difference in depth and an under-rotation (measured: 14 mm and
+  // 5 deg of yaw on one subject). The fit estimates a scale of the model (7th unknown, on log
+  // scale, with a prior weight per correspondence towards 1), clamped to [min_scale, max_scale].
+  bool estimate_scale = true;
+  float scale_prior = 0.02f;
+  float min_scale = 0.85f, max_scale = 1.15f;
   float score_dist_m = 0.008f;      // inlier (score) distance at the end
   // Free space: a visible model point whose pixel sees a surface more than free_space_m BEHIND
   // it would have been seen (it is in free space): a flat wall or a box fitted by the face
@@ -51,6 +58,7 @@ struct HeadPoseParams {
 struct HeadPose {
   bool found = false;
   Pose T_cam_head = Pose::Identity();
+  float scale = 1.0f;        // of the model: p_cam = T_cam_head * (scale * p_model)
   float rms_m = 0;           // point-to-plane, inliers
   float inlier_share = 0;    // inliers / model points facing the camera inside the image
   int inliers = 0;
@@ -68,13 +76,13 @@ class HeadPoseEstimator {
                     const Vec3f& head_centre_cam) const noexcept;
   // From a prior pose, `iterations` ICP steps (refine_iterations if < 0).
   HeadPose refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                  int iterations = -1) const noexcept;
+                  float scale = 1.0f, int iterations = -1) const noexcept;
 
   const HeadPoseParams& params() const noexcept { return p_; }
 
  private:
   HeadPose fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-               int iterations, bool shrink) const noexcept;
+               float scale, int iterations, bool shrink) const noexcept;
 
   HeadPoseParams p_;
   std::vector<Vec3f> points_;

@@ -18,7 +18,7 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
     const recon::PointNormalMap& map = frame.map(cfg_.pose_level);
     const recon::LevelIntrinsics& li = frame.intrinsics(cfg_.pose_level);
     if (tracking) {
-      out.measurement = estimator_.refine(map, li, prior);
+      out.measurement = estimator_.refine(map, li, prior, scale_);
       if (!out.measurement.found) out.measurement = estimator_.estimate(map, li, centre);
     } else {
       out.measurement = estimator_.estimate(map, li, centre);
@@ -26,8 +26,9 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
   }
   out.filtered = filter_.step(out.measurement.found ? &out.measurement.T_cam_head : nullptr, dt_s);
   if (out.filtered.state != FilterState::kLost) {
+    if (out.filtered.accepted) scale_ = out.measurement.scale;
     const Pose& T = out.filtered.accepted ? out.measurement.T_cam_head : out.filtered.T_cam_head;
-    out.segment = segmenter_.segment(frame.depth_m(), T);
+    out.segment = segmenter_.segment(frame.depth_m(), T, scale_);
     out.segmented = true;
   } else {
     segmenter_.clear();

@@ -44,7 +44,10 @@ class HeadTracker {
   // frame: load_raw() done for this frame (depth_m() valid); this call masks it to the head
   // candidate's sphere and builds its levels. dt_s: time since the previous frame.
   HeadTrackResult process(recon::FramePyramid& frame, float dt_s) noexcept;
-  void reset() noexcept { filter_.reset(); }
+  void reset() noexcept {
+    filter_.reset();
+    scale_ = 1.0f;
+  }
 
   std::span<const std::uint8_t> mask() const noexcept { return segmenter_.mask(); }
   const HeadTrackerConfig& config() const noexcept { return cfg_; }
@@ -54,6 +57,7 @@ class HeadTracker {
   HeadPoseEstimator estimator_;
   PoseFilter filter_;
   FaceSegmenter segmenter_;
+  float scale_ = 1.0f;  // of the model, from the last accepted measurement
 };
 
 }  // namespace fm::pose
