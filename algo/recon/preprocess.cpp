@@ -49,37 +49,73 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
   }
 }
 
-void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {
-  FM_ASSERT(raw.size() == depth_.size(), "raw frame size does not match the intrinsics");
+void FramePyramid::convert_raw(std::span<const std::uint16_t> raw) noexcept {
+  FM_ASSERT(raw.size() == converted_.size(), "raw frame size does not match the intrinsics");
   for (std::size_t i = 0; i < raw.size(); ++i) converted_[i] = metres_[std::min<std::size_t>(raw[i], kKinectNoData)];
-  remove_flying_pixels();
 }
 
-// Drops flying pixels from converted_ into depth_ and finds the bounding box of what remains.
-void FramePyramid::remove_flying_pixels() noexcept {
-  const int w = intr_[0].width, h = intr_[0].height;
+void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {
+  convert_raw(raw);
+  (void)remove_flying_pixels(PixelBox{0, 0, intr_[0].width - 1, intr_[0].height - 1}, Vec3f::Zero(), 0.0f);
+}
+
+int FramePyramid::keep_sphere(const Vec3f& centre_cam, float radius_m) noexcept {
+  // Image box of the sphere: x/z over x in [cx - r, cx + r], z in [cz - r, cz + r] (z > 0) is
+  // extreme at the corners, so the box of the four corner ratios bounds the projection.
+  const LevelIntrinsics& li = intr_[0];
+  PixelBox box{0, 0, li.width - 1, li.height - 1};
+  const float z_lo = centre_cam.z() - radius_m, z_hi = centre_cam.z() + radius_m;
+  if (z_lo > 1e-3f) {
+    const auto range = [&](float c, float f, float pc, int size, int& lo, int& hi) {
+      const float a = (c - radius_m) / z_lo, b = (c - radius_m) / z_hi, d = (c + radius_m) / z_lo, e = (c + radius_m) / z_hi;
+      const float mn = std::min(std::min(a, b), std::min(d, e)), mx = std::max(std::max(a, b), std::max(d, e));
+      lo = std::max(0, static_cast<int>(std::floor(f * mn + pc)) - 1);
+      hi = std::min(size - 1, static_cast<int>(std::ceil(f * mx + pc)) + 1);
+    };
+    range(centre_cam.x(), li.fx, li.cx, li.width, box.u0, box.u1);
+    range(centre_cam.y(), li.fy, li.cy, li.height, box.v0, box.v1);
+  }
+  return remove_flying_pixels(box, centre_cam, radius_m);
+}
+
+int FramePyramid::remove_flying_pixels(PixelBox box, const Vec3f& centre_cam, float radius_m) noexcept {
+  const LevelIntrinsics& li = intr_[0];
+  const int w = li.width, h = li.height;
+  for (int v = depth_box_.v0; v <= depth_box_.v1; ++v) {
+    for (int u = depth_box_.u0; u <= depth_box_.u1; ++u) depth_[at(u, v, w)] = 0.0f;
+  }
+  // The border has no full neighbourhood: never kept.
+  box.u0 = std::max(box.u0, 1);
+  box.v0 = std::max(box.v0, 1);
+  box.u1 = std::min(box.u1, w - 2);
+  box.v1 = std::min(box.v1, h - 2);
+  const float r2 = radius_m * radius_m;
   PixelBox b{w, h, -1, -1};
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
+  int kept = 0;
+  for (int v = box.v0; v <= box.v1; ++v) {
+    for (int u = box.u0; u <= box.u1; ++u) {
       const float z = converted_[at(u, v, w)];
-      bool keep = z > 0.0f && u > 0 && v > 0 && u < w - 1 && v < h - 1;
+      if (z <= 0.0f) continue;
+      if (radius_m > 0.0f && (li.backproject(u, v, z) - centre_cam).squaredNorm() > r2) continue;
       const float limit = p_.flying_jump_rel * z;
+      bool keep = true;
       for (int dv = -1; keep && dv <= 1; ++dv) {
         for (int du = -1; du <= 1; ++du) {
           const float zn = converted_[at(u + du, v + dv, w)];
           if (zn > 0.0f && std::fabs(zn - z) > limit) keep = false;
         }
       }
-      depth_[at(u, v, w)] = keep ? z : 0.0f;
-      if (keep) {
-        b.u0 = std::min(b.u0, u);
-        b.u1 = std::max(b.u1, u);
-        b.v0 = std::min(b.v0, v);
-        b.v1 = std::max(b.v1, v);
-      }
+      if (!keep) continue;
+      depth_[at(u, v, w)] = z;
+      ++kept;
+      b.u0 = std::min(b.u0, u);
+      b.u1 = std::max(b.u1, u);
+      b.v0 = std::min(b.v0, v);
+      b.v1 = std::max(b.v1, v);
     }
   }
   depth_box_ = b.empty() ? PixelBox{} : b;
+  return kept;
 }
 
 int FramePyramid::mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept {

@@ -3,7 +3,10 @@
 // pyramid, vertex and normal maps per level (camera frame).
 //
 // Use per frame, in this order: load_raw(raw); [mask pixels, e.g. mask_outside_sphere()];
-// build_levels(). All buffers are sized from the Intrinsics at construction; the per-frame
+// build_levels(). Or, when only a sphere of the scene matters (the head), the cheaper order
+// convert_raw(raw); [find the sphere on converted_m()]; keep_sphere(); build_levels(), which
+// tests for flying pixels only inside the sphere's image box and gives the same depth_m() as
+// load_raw + mask_outside_sphere. All buffers are sized from the Intrinsics at construction; the per-frame
 // calls allocate nothing. Deterministic; not thread-safe (one FramePyramid per thread).
 #pragma once
 
@@ -50,6 +53,12 @@ class FramePyramid {
   // raw: width*height 11-bit disparities (kKinectNoData = none). Fills depth_m() (metres, 0 =
   // invalid) with range-checked, flying-pixel-free depth. Pre: raw.size() == width*height.
   void load_raw(std::span<const std::uint16_t> raw) noexcept;
+  // raw -> converted_m() only (metres, range-checked, flying pixels still in); depth_m() is
+  // left as it was until keep_sphere(). Pre: raw.size() == width*height.
+  void convert_raw(std::span<const std::uint16_t> raw) noexcept;
+  // After convert_raw(): depth_m() = the flying-pixel-free converted depth inside the sphere,
+  // 0 elsewhere (exactly load_raw + mask_outside_sphere). Returns the number of pixels kept.
+  int keep_sphere(const Vec3f& centre_cam, float radius_m) noexcept;
   // Sets to 0 every pixel of depth_m() whose 3-D point (camera frame) is farther than radius_m
   // from centre_cam. Returns the number of pixels kept.
   int mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept;
@@ -65,6 +74,8 @@ class FramePyramid {
   // invalidate pixels (set 0): the pyramid tracks the bounding box of the valid ones.
   std::span<const float> depth_m() const noexcept { return depth_; }
   std::span<float> depth_m() noexcept { return depth_; }
+  // After convert_raw() or load_raw(): the depth before flying-pixel removal and masking.
+  std::span<const float> converted_m() const noexcept { return converted_; }
   std::span<const float> filtered_m(int level) const noexcept { return filtered_[static_cast<std::size_t>(level)]; }
   const PointNormalMap& map(int level) const noexcept { return maps_[static_cast<std::size_t>(level)]; }
   const LevelIntrinsics& intrinsics(int level) const noexcept { return intr_[static_cast<std::size_t>(level)]; }
@@ -76,7 +87,9 @@ class FramePyramid {
   const PixelBox& valid_box(int level) const noexcept { return box_[static_cast<std::size_t>(level)]; }
 
  private:
-  void remove_flying_pixels() noexcept;
+  // Writes depth_ inside box from converted_ (flying pixels dropped; inside the sphere if
+  // radius_m > 0), clears the rest of the previous depth box, sets depth_box_. Returns kept.
+  int remove_flying_pixels(PixelBox box, const Vec3f& centre_cam, float radius_m) noexcept;
   void bilateral() noexcept;
   void downsample(int level) noexcept;
   void compute_maps(int level) noexcept;

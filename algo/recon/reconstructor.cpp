@@ -34,14 +34,14 @@ void Reconstructor::fuse_and_predict(const Pose& T_world_cam, StageObserver* obs
 FrameResult Reconstructor::process_frame(std::span<const std::uint16_t> raw, StageObserver* observer) noexcept {
   FrameResult res;
   res.T_world_cam = T_last_;
-  frame_.load_raw(raw);
-  const HeadRoi roi = find_head_roi(frame_.depth_m(), frame_.intrinsics(0), cfg_.roi);
+  frame_.convert_raw(raw);  // the ROI tolerates flying pixels; they are tested inside it only
+  const HeadRoi roi = find_head_roi(frame_.converted_m(), frame_.intrinsics(0), cfg_.roi);
   if (!roi.found) {
     notify(observer, Stage::kPreprocess);
     return res;
   }
   res.head_found = true;
-  res.roi_pixels = frame_.mask_outside_sphere(roi.centre_cam, roi.radius_m);
+  res.roi_pixels = frame_.keep_sphere(roi.centre_cam, roi.radius_m);
   frame_.build_levels();
   (void)frame_.drop_points_below(roi.centre_cam.y() + cfg_.roi.track_below_centre_m);
   notify(observer, Stage::kPreprocess);

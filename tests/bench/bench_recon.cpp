@@ -53,15 +53,16 @@ const Reconstructor& warm() {
 
 const std::vector<std::uint16_t>& next_frame() { return scene().frames[kWarmFrames]; }
 
-// load_raw, head ROI, masking, bilateral filter, pyramid, maps.
+// As the Reconstructor does it: conversion, head ROI, flying pixels and sphere mask inside the
+// sphere's box, bilateral filter, pyramid, maps.
 void BM_Preprocess(benchmark::State& state) {
   const ReconstructorConfig& cfg = scene().cfg;
   FramePyramid frame(cfg.intrinsics, cfg.preprocess);
   for (auto _ : state) {
-    frame.load_raw(next_frame());
-    const HeadRoi roi = find_head_roi(frame.depth_m(), frame.intrinsics(0), cfg.roi);
+    frame.convert_raw(next_frame());
+    const HeadRoi roi = find_head_roi(frame.converted_m(), frame.intrinsics(0), cfg.roi);
     if (!roi.found) state.SkipWithError("no head");
-    (void)frame.mask_outside_sphere(roi.centre_cam, roi.radius_m);
+    (void)frame.keep_sphere(roi.centre_cam, roi.radius_m);
     frame.build_levels();
     (void)frame.drop_points_below(roi.centre_cam.y() + cfg.roi.track_below_centre_m);
     benchmark::DoNotOptimize(frame.valid_points());
@@ -78,14 +79,14 @@ void BM_PreprocessParts(benchmark::State& state) {
   (void)frame.mask_outside_sphere(roi.centre_cam, roi.radius_m);
   for (auto _ : state) {
     switch (part) {
-      case 0: frame.load_raw(next_frame()); break;
-      case 1: benchmark::DoNotOptimize(find_head_roi(frame.depth_m(), frame.intrinsics(0), cfg.roi)); break;
-      case 2: benchmark::DoNotOptimize(frame.mask_outside_sphere(roi.centre_cam, roi.radius_m)); break;
+      case 0: frame.convert_raw(next_frame()); break;
+      case 1: benchmark::DoNotOptimize(find_head_roi(frame.converted_m(), frame.intrinsics(0), cfg.roi)); break;
+      case 2: benchmark::DoNotOptimize(frame.keep_sphere(roi.centre_cam, roi.radius_m)); break;
       case 3: frame.build_levels(); break;
       default: benchmark::DoNotOptimize(frame.drop_points_below(roi.centre_cam.y() + cfg.roi.track_below_centre_m));
     }
   }
-  static const char* const kNames[] = {"load_raw", "head_roi", "mask", "build_levels", "drop_below"};
+  static const char* const kNames[] = {"convert_raw", "head_roi", "keep_sphere", "build_levels", "drop_below"};
   state.SetLabel(kNames[part]);
 }
 

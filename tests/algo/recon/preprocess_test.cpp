@@ -108,5 +108,32 @@ TEST(HeadRoi, FindsTheHeadAndDropsTheWall) {
   EXPECT_EQ(far, 0);  // the wall (1.55 m) is gone
 }
 
+// The cheap order (flying pixels tested only inside the sphere's image box) must give exactly
+// the depth of the full order, on a noisy head frame, and after a frame whose sphere was
+// elsewhere (the previous depth box is cleared).
+TEST(HeadRoi, KeepSphereEqualsLoadRawThenMask) {
+  const test::Session s = test::render_session(sim::AcquisitionParams{.frames = 2, .yaw_deg = 40.0}, sim::NoiseModel::kKinect1);
+  FramePyramid full(Intrinsics{}, PreprocessParams{}), cheap(Intrinsics{}, PreprocessParams{});
+  for (int round = 0; round < 2; ++round) {
+    for (std::size_t f = 0; f < s.frames.size(); ++f) {
+      full.load_raw(s.frames[f]);
+      const HeadRoi roi = find_head_roi(full.depth_m(), full.intrinsics(0), HeadRoiParams{});
+      ASSERT_TRUE(roi.found);
+      // Round 1 uses a smaller, shifted sphere: the pixels kept in round 0 must be cleared.
+      const Vec3f c = roi.centre_cam + (round == 0 ? Vec3f::Zero() : Vec3f(0.05f, -0.03f, 0.0f));
+      const float r = round == 0 ? roi.radius_m : 0.08f;
+      const int kept_full = full.mask_outside_sphere(c, r);
+      cheap.convert_raw(s.frames[f]);
+      const int kept_cheap = cheap.keep_sphere(c, r);
+      EXPECT_EQ(kept_cheap, kept_full);
+      EXPECT_GT(kept_cheap, 1000);
+      const auto a = full.depth_m(), b = cheap.depth_m();
+      std::size_t differ = 0;
+      for (std::size_t i = 0; i < a.size(); ++i) differ += a[i] != b[i] ? 1u : 0u;
+      EXPECT_EQ(differ, 0u) << "round " << round << " frame " << f;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace fm::recon
