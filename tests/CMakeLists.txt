@@ -5,14 +5,15 @@ target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
 
 find_program(BASH bash REQUIRED)
 
-# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [NO_QEMU "reason"])
+# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [COST seconds] [NO_QEMU "reason"])
 # One executable per suite and one ctest test per executable: a suite builds its shared
 # fixtures (generated heads, sphere meshes) once, which matters under ASan and qemu-aarch64
 # (10-30x slower). `ctest -R <suite>` selects a suite; `--gtest_filter` one test inside it.
 # NO_QEMU keeps the suite out of the emulated aarch64 run (label no-qemu, toolchain/README.md);
-# the reason is required.
+# the reason is required. COST (seconds under qemu-aarch64, measured) makes ctest -j start the
+# longest suites first, so that a long one does not start last and run alone.
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "NO_QEMU" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "NO_QEMU;COST" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
   add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
@@ -21,6 +22,9 @@ function(fm_add_test name)
     list(APPEND labels no-qemu)
   endif()
   set_tests_properties(${name} PROPERTIES LABELS "${labels}")
+  if(DEFINED T_COST)
+    set_tests_properties(${name} PROPERTIES COST ${T_COST})
+  endif()
 endfunction()
 
 # fm_no_qemu(<test> NO_QEMU "reason"): the same for a plain add_test() test.
@@ -43,13 +47,13 @@ fm_add_test(fm_test_mesh
 fm_add_test(fm_test_features
   SOURCES algo/features/sphere_section_test.cpp
           algo/features/geodesic_isoline_test.cpp algo/features/face_measurements_test.cpp
-  LIBS fm_algo_features fm_sim LABELS algo)
+  LIBS fm_algo_features fm_sim LABELS algo COST 22)
 fm_add_test(fm_test_storage_files
   SOURCES storage/ply_test.cpp storage/landmarks_json_test.cpp storage/shape_model_file_test.cpp
   LIBS fm_storage_files LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
-  LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim)
+  LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim COST 90)
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
@@ -77,21 +81,21 @@ if(FM_BUILD_TOOLS)
            COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/drivers/fakenect_replay_test.sh
                    "${FM_FREENECT_LIBDIR}/fakenect" $<TARGET_FILE:facemorph> $<TARGET_FILE:fm_fakenect_replay_check>
                    ${CMAKE_CROSSCOMPILING_EMULATOR})
-  set_tests_properties(drivers.fakenect_replay PROPERTIES LABELS drivers)
+  set_tests_properties(drivers.fakenect_replay PROPERTIES LABELS drivers COST 22)
 endif()
 
 fm_add_test(fm_test_surface
   SOURCES algo/surface/poisson_reconstructor_test.cpp algo/surface/trim_to_observed_test.cpp
           algo/surface/compare_surfaces_test.cpp algo/surface/surface_timing_test.cpp
           algo/surface/poisson_allocation_test.cpp algo/surface/smooth_mesh_test.cpp
-  LIBS fm_algo_surface fm_algo_mesh fm_sim fm_test_support LABELS algo)
+  LIBS fm_algo_surface fm_algo_mesh fm_sim fm_test_support LABELS algo COST 43)
 
 fm_add_test(fm_test_recon
   SOURCES algo/recon/preprocess_test.cpp algo/recon/tsdf_volume_test.cpp algo/recon/raycast_test.cpp
           algo/recon/icp_test.cpp algo/recon/reconstructor_test.cpp algo/recon/recon_scenes.cpp
-  LIBS fm_algo_recon fm_sim LABELS algo)
+  LIBS fm_algo_recon fm_sim LABELS algo COST 46)
 
 fm_add_test(fm_test_ssm
   SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
-  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo)
+  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104)
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")

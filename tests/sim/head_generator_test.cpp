@@ -39,7 +39,7 @@ const sim::GeneratedHead& subject(std::size_t i) {
 }
 
 const std::vector<sim::GeneratedHead>& series() {
-  static const std::vector<sim::GeneratedHead> s = sim::fattening_series({sim::Sex::kMale, 11, 0.0, 1.0});
+  static const std::vector<sim::GeneratedHead> s = sim::fattening_series({sim::Sex::kMale, 11, 0.0, 1.0}, 5);
   return s;
 }
 
@@ -247,7 +247,7 @@ TEST(HeadGenerator, MeasurementsStayClearOfTheBoundary) {
 // measurement grows with it, while the nose tip stays put.
 TEST(HeadGenerator, FatteningSeriesGrowsEveryMeasurement) {
   const std::vector<sim::GeneratedHead>& s = series();
-  ASSERT_EQ(s.size(), 10u);
+  ASSERT_EQ(s.size(), 5u);  // fat 0, 0.25, ..., 1: five heads keep the suite short under qemu
   std::array<double, 4> previous{};
   double previous_neck = 0.0;
   for (std::size_t i = 0; i < s.size(); ++i) {

@@ -1,17 +1,18 @@
 # The CLI end to end: real files, real exit codes. Runs the binary through the cross emulator
-# when there is one (qemu-user cannot exec a foreign binary from inside another one).
+# when there is one (qemu-user cannot exec a foreign binary from inside another one). COST =
+# seconds under qemu-aarch64 (measured), so that ctest -j starts the longest first.
 add_test(NAME cli.features COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_features_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
-set_tests_properties(cli.features PROPERTIES LABELS tools)
+set_tests_properties(cli.features PROPERTIES LABELS tools COST 34)
 add_test(NAME cli.study COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_study_test.sh
          ${PROJECT_SOURCE_DIR}/tests/algo/stats/reference ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
-set_tests_properties(cli.study PROPERTIES LABELS tools)
+set_tests_properties(cli.study PROPERTIES LABELS tools COST 6)
 add_test(NAME cli.simulate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_simulate_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
-set_tests_properties(cli.simulate PROPERTIES LABELS tools)
+set_tests_properties(cli.simulate PROPERTIES LABELS tools COST 113)
 add_test(NAME cli.reconstruct COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_reconstruct_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
-set_tests_properties(cli.reconstruct PROPERTIES LABELS tools)
+set_tests_properties(cli.reconstruct PROPERTIES LABELS tools COST 76)
 add_test(NAME cli.landmarks COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_landmarks_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
-set_tests_properties(cli.landmarks PROPERTIES LABELS tools)
+set_tests_properties(cli.landmarks PROPERTIES LABELS tools COST 115)
