@@ -1,42 +1,22 @@
 #!/usr/bin/env bash
 # End-to-end checks of `facemorph demo` and `facemorph features` on real files.
 # Usage: cli_features_test.sh [emulator...] path/to/facemorph
-set -u
-FM=("$@")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-pass=0 fail=0
-
-check() {  # check NAME EXPECTED_STATUS ARGS... ; stderr must be exactly one line on failure
-  local name=$1 want=$2; shift 2
-  "${FM[@]}" "$@" >"$work/out" 2>"$work/err"
-  local got=$?
-  local lines; lines=$(wc -l <"$work/err")
-  if [ "$got" -ne "$want" ]; then
-    echo "FAIL $name: status $got, expected $want; stderr: $(cat "$work/err")"; fail=$((fail+1)); return
-  fi
-  if [ "$want" -ne 0 ] && [ "$lines" -ne 1 ]; then
-    echo "FAIL $name: expected one line on stderr, got $lines:"; cat "$work/err"; fail=$((fail+1)); return
-  fi
-  echo "ok   $name${lines:+ }$( [ "$want" -ne 0 ] && cat "$work/err")"; pass=$((pass+1))
-}
+source "$(dirname "$0")/cli_lib.sh" "$@"
 
 mkdir -p "$work/demo"
 check head 0 head --subject-seed 1 --fat 0.5 --out "$work/demo/head.ply" --landmarks-out "$work/demo/landmarks.json"
 mesh="$work/demo/head.ply" lm="$work/demo/landmarks.json"
 check features 0 features --mesh "$mesh" --landmarks "$lm"
 check features-json 0 features --mesh "$mesh" --landmarks "$lm" --json
-for key in d_eye_mm morpho_e_mm morpho_g_mm annuli_mm2 ab_mm morpho_e morpho_g annuli ab \
-           morpho_e_curve_mm morpho_g_curve_mm ab_points geodesic_method; do
-  if grep -q "\"$key\":" "$work/out"; then pass=$((pass+1)); else echo "FAIL json key $key missing"; fail=$((fail+1)); fi
-done
+has_keys "$work/out" d_eye_mm morpho_e_mm morpho_g_mm annuli_mm2 ab_mm morpho_e morpho_g annuli ab \
+           morpho_e_curve_mm morpho_g_curve_mm ab_points geodesic_method
 check features-dijkstra 0 features --mesh "$mesh" --landmarks "$lm" --geodesic dijkstra --json
-grep -q '"geodesic_method": "dijkstra"' "$work/out" && pass=$((pass+1)) || { echo "FAIL dijkstra not reported"; fail=$((fail+1)); }
+expect "dijkstra reported" '"geodesic_method": "dijkstra"'
 
 # Same input, same bytes.
 "${FM[@]}" features --mesh "$mesh" --landmarks "$lm" --json >"$work/a.json" 2>/dev/null
 "${FM[@]}" features --mesh "$mesh" --landmarks "$lm" --json >"$work/b.json" 2>/dev/null
-cmp -s "$work/a.json" "$work/b.json" && pass=$((pass+1)) || { echo "FAIL output not deterministic"; fail=$((fail+1)); }
+same_bytes "deterministic output" "$work/a.json" "$work/b.json"
 
 # Bad input: exit status 2, one line.
 check missing-mesh 2 features --mesh "$work/nope.ply" --landmarks "$lm"
@@ -56,5 +36,4 @@ check no-args 2 features
 # A scan too small for the spheres: exit status 3 with the reason.
 check too-large-lambda 3 features --mesh "$mesh" --landmarks "$lm" --lambda-nose 4.5
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+finish

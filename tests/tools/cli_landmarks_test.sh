@@ -2,33 +2,8 @@
 # End-to-end checks of `facemorph landmarks` and `facemorph scan` (issue 7) on real files, with
 # the shape model found next to the binary (the build copies data/ssm/face_model.fmssm there).
 # Usage: cli_landmarks_test.sh [emulator...] path/to/facemorph
-set -u
-FM=("$@")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-pass=0 fail=0
+source "$(dirname "$0")/cli_lib.sh" "$@"
 
-check() {  # check NAME EXPECTED_STATUS ARGS... ; stderr must be exactly one line on failure
-  local name=$1 want=$2; shift 2
-  "${FM[@]}" "$@" >"$work/out" 2>"$work/err"
-  local got=$?
-  local lines; lines=$(wc -l <"$work/err")
-  if [ "$got" -ne "$want" ]; then
-    echo "FAIL $name: status $got, expected $want; stderr: $(cat "$work/err")"; fail=$((fail+1)); return
-  fi
-  if [ "$want" -ne 0 ] && [ "$lines" -ne 1 ]; then
-    echo "FAIL $name: expected one line on stderr, got $lines:"; cat "$work/err"; fail=$((fail+1)); return
-  fi
-  echo "ok   $name${lines:+ }$( [ "$want" -ne 0 ] && cat "$work/err")"; pass=$((pass+1))
-}
-has_keys() {  # has_keys FILE KEY...
-  local f=$1; shift
-  for key in "$@"; do
-    if grep -q "\"$key\":" "$f"; then pass=$((pass+1)); else echo "FAIL json key $key missing"; fail=$((fail+1)); fi
-  done
-}
-
-# A held-out head (seed 7; the model's training seeds start at 100000).
 check head 0 head --subject-seed 7 --sex m --fat 0.4 --out "$work/head.ply" --landmarks-out "$work/true.json"
 check landmarks 0 landmarks --mesh "$work/head.ply" --out "$work/auto.json"
 check landmarks-json 0 landmarks --mesh "$work/head.ply" --out "$work/auto.json" --json
@@ -42,7 +17,7 @@ check missing-model 2 landmarks --mesh "$work/head.ply" --out "$work/x.json" --m
 printf 'FMSSM\r\n\032garbage' >"$work/bad.fmssm"
 check malformed-model 2 landmarks --mesh "$work/head.ply" --out "$work/x.json" --model "$work/bad.fmssm"
 FACEMORPH_SSM_MODEL="$work/bad.fmssm" "${FM[@]}" landmarks --mesh "$work/head.ply" --out "$work/x.json" 2>"$work/err" >/dev/null
-[ $? -eq 2 ] && pass=$((pass+1)) || { echo "FAIL FACEMORPH_SSM_MODEL not honoured"; fail=$((fail+1)); }
+[ $? -eq 2 ] && ok "FACEMORPH_SSM_MODEL honoured" || bad "FACEMORPH_SSM_MODEL not honoured"
 check no-args 2 landmarks
 
 # Not a face: exit status 3 with the reason.
@@ -56,9 +31,8 @@ check scan-json 0 scan "$work/rec" --json --mesh-out "$work/scan.ply" --landmark
 has_keys "$work/out" d_eye_mm morpho_e_mm morpho_g_mm annuli_mm2 ab_mm morpho_e morpho_g annuli ab landmarks \
          landmarks_fitted quality frames_fused frames_lost fit trusted
 has_keys "$work/prof.json" landmarks_ms measure_ms after_last_frame_ms
-[ -s "$work/scan.ply" ] && [ -s "$work/scan_lm.json" ] && pass=$((pass+1)) || { echo "FAIL scan outputs missing"; fail=$((fail+1)); }
+[ -s "$work/scan.ply" ] && [ -s "$work/scan_lm.json" ] && ok "scan outputs" || bad "scan outputs missing"
 check scan-bad-model 2 scan "$work/rec" --model "$work/bad.fmssm"
 check scan-missing-dir 2 scan "$work/nope"
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+finish

@@ -1,29 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end checks of `facemorph study` on the committed R reference tables, and its errors.
 # Usage: cli_study_test.sh REFERENCE_DIR [emulator...] path/to/facemorph
-set -u
 ref=$1; shift
-FM=("$@")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-pass=0 fail=0
-
-check() {  # check NAME EXPECTED_STATUS ARGS... ; stderr must be exactly one line on failure
-  local name=$1 want=$2; shift 2
-  "${FM[@]}" "$@" >"$work/out" 2>"$work/err"
-  local got=$?
-  local lines; lines=$(wc -l <"$work/err")
-  if [ "$got" -ne "$want" ]; then
-    echo "FAIL $name: status $got, expected $want; stderr: $(cat "$work/err")"; fail=$((fail+1)); return
-  fi
-  if [ "$want" -ne 0 ] && [ "$lines" -ne 1 ]; then
-    echo "FAIL $name: expected one line on stderr, got $lines:"; cat "$work/err"; fail=$((fail+1)); return
-  fi
-  echo "ok   $name $( [ "$want" -ne 0 ] && cat "$work/err")"; pass=$((pass+1))
-}
-expect() {  # expect NAME GREP_PATTERN (on the last output)
-  if grep -q -- "$2" "$work/out"; then pass=$((pass+1)); else echo "FAIL $1: no match for $2"; fail=$((fail+1)); fi
-}
+source "$(dirname "$0")/cli_lib.sh" "$@"
 
 hs_model="visual =~ x1 + x2 + x3; textual =~ x4 + x5 + x6; speed =~ x7 + x8 + x9"
 check hs-json 0 study --csv "$ref/hs.csv" --model "$hs_model" --outcomes ageyr,grade --json
@@ -38,12 +17,12 @@ check face-text 0 study --csv "$ref/face.csv" --model "face =~ morpho_e + morpho
 expect icc-table 'ICC morpho_e : morpho_e_2'
 check face-report 0 study --csv "$ref/face.csv" --features morpho_e,ab --outcomes weight,bmi --report "$work/rep"
 if grep -q '<svg' "$work/rep/index.html" && ! grep -qE '(src|href)=.(http|//)' "$work/rep/index.html"; then
-  pass=$((pass+1)); else echo "FAIL report not self-contained or has no svg"; fail=$((fail+1)); fi
+  ok "self-contained report"; else bad "report not self-contained or has no svg"; fi
 
 # Same input, same bytes.
 "${FM[@]}" study --csv "$ref/hs.csv" --model "$hs_model" --json >"$work/a.json" 2>/dev/null
 "${FM[@]}" study --csv "$ref/hs.csv" --model "$hs_model" --json >"$work/b.json" 2>/dev/null
-cmp -s "$work/a.json" "$work/b.json" && pass=$((pass+1)) || { echo "FAIL output not deterministic"; fail=$((fail+1)); }
+same_bytes "deterministic output" "$work/a.json" "$work/b.json"
 
 # Bad input: exit status 2, one line.
 check missing-file 2 study --csv "$work/nope.csv"
@@ -62,5 +41,4 @@ printf '' >"$work/empty.csv"
 check empty-csv 2 study --csv "$work/empty.csv"
 check no-args 2 study
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+finish
