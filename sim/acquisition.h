@@ -55,7 +55,7 @@ struct AcquisitionParams {
   double start_phase = 0.0;       // where in the left-right cycle the session starts (0..1): a start pose
   double turn_speed = 1.0;        // left-right cycles over the session (the phase advances this much faster)
   double wall_behind_m = 0.75;    // the wall's distance behind the nose tip
-  ClutterParams clutter;
+  ClutterParams clutter{};
 };
 
 // Poses of one session. World frame = head frame at rest (+y up, +z out of the face).

@@ -25,7 +25,7 @@ class DepthRenderer {
   // How a drawn mesh labels its pixels: face_labels[f] for face f when given (one per face),
   // else `label` for every face.
   struct Labels {
-    std::span<const PixelLabel> face_labels;
+    std::span<const PixelLabel> face_labels{};
     PixelLabel label = PixelLabel::kBackground;
   };
 

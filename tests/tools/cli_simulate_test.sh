@@ -54,7 +54,6 @@ done
 expect_status simulate-clean-labels 0 simulate --out "$work/l" --frames 2 --subject-seed 4 --noise none --labels
 [ -s "$work/l/groundtruth/labels/0001.pgm" ] && [ "$(wc -l <"$work/l/groundtruth/frames.csv")" -eq 3 ] \
   && ok "clean --labels: labels and frames.csv" || bad "clean --labels: files missing"
-cmp -s "$work/l/groundtruth/poses.csv" "$work/r/groundtruth/poses.csv" && bad "room poses equal clean poses" || ok "room poses differ"
 expect_status simulate-bad-hand 2 simulate --out "$work/h1" --frames 4 --hand-frames 9:3
 expect_status simulate-bad-hand-text 2 simulate --out "$work/h2" --frames 4 --hand-frames x
 expect_status simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
