@@ -1,40 +1,26 @@
 #!/usr/bin/env bash
 # `facemorph head` and `facemorph simulate` end to end: outputs, determinism, bad input.
 # Usage: cli_simulate_test.sh [emulator...] path/to/facemorph
-set -u
-FM=("$@")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-pass=0 fail=0
-ok() { echo "ok   $1"; pass=$((pass+1)); }
-bad() { echo "FAIL $1"; fail=$((fail+1)); }
+source "$(dirname "$0")/cli_lib.sh" "$@"
 
-expect_status() {  # NAME STATUS ARGS...
-  local name=$1 want=$2; shift 2
-  "${FM[@]}" "$@" >"$work/out" 2>"$work/err"; local got=$?
-  if [ "$got" -ne "$want" ]; then bad "$name: status $got, expected $want: $(head -c 300 "$work/err")"; return; fi
-  if [ "$want" -ne 0 ] && [ "$(wc -l <"$work/err")" -ne 1 ]; then bad "$name: stderr is not one line"; return; fi
-  ok "$name"
-}
-
-expect_status head 0 head --subject-seed 4 --sex m --fat 0.3 --out "$work/h.ply" --landmarks-out "$work/h.json" --png "$work/h.png"
+check head 0 head --subject-seed 4 --sex m --fat 0.3 --out "$work/h.ply" --landmarks-out "$work/h.json" --png "$work/h.png"
 [ -s "$work/h.ply" ] && [ -s "$work/h.json" ] && [ -s "$work/h.png" ] && ok "head files" || bad "head files missing"
-expect_status features-on-generated-head 0 features --mesh "$work/h.ply" --landmarks "$work/h.json" --json
+check features-on-generated-head 0 features --mesh "$work/h.ply" --landmarks "$work/h.json" --json
 
-expect_status simulate 0 simulate --out "$work/a" --frames 3 --subject-seed 4 --sex m --seed 11 --preview-png "$work/p.png"
-expect_status simulate-again 0 simulate --out "$work/b" --frames 3 --subject-seed 4 --sex m --seed 11
+check simulate 0 simulate --out "$work/a" --frames 3 --subject-seed 4 --sex m --seed 11 --preview-png "$work/p.png"
+check simulate-again 0 simulate --out "$work/b" --frames 3 --subject-seed 4 --sex m --seed 11
 diff -r "$work/a" "$work/b" >/dev/null && ok "same seed, same bytes" || bad "recordings differ for the same seed"
-expect_status simulate-other-seed 0 simulate --out "$work/c" --frames 3 --subject-seed 4 --sex m --seed 12
+check simulate-other-seed 0 simulate --out "$work/c" --frames 3 --subject-seed 4 --sex m --seed 12
 cmp -s "$work/a/$(sed -n 2p "$work/a/INDEX.txt")" "$work/c/$(sed -n 2p "$work/c/INDEX.txt")" && bad "other seed gave the same noise" || ok "other seed, other noise"
 [ "$(wc -l <"$work/a/INDEX.txt")" -eq 3 ] && ok "three frames indexed" || bad "INDEX.txt"
 for f in facemorph.json groundtruth/head.ply groundtruth/landmarks.json groundtruth/poses.csv; do
   [ -s "$work/a/$f" ] && ok "has $f" || bad "missing $f"
 done
 [ "$(wc -l <"$work/a/groundtruth/poses.csv")" -eq 4 ] && ok "poses.csv rows" || bad "poses.csv rows"
-expect_status simulate-own-head 0 simulate --out "$work/d" --frames 2 --head "$work/h.ply" --landmarks "$work/h.json" --noise none --background none
+check simulate-own-head 0 simulate --out "$work/d" --frames 2 --head "$work/h.ply" --landmarks "$work/h.json" --noise none --background none
 
 # Clutter: the room scene with labels, a hand and empty frames on a handful of frames.
-expect_status simulate-room 0 simulate --out "$work/r" --frames 4 --subject-seed 4 --seed 11 --scene room --labels \
+check simulate-room 0 simulate --out "$work/r" --frames 4 --subject-seed 4 --seed 11 --scene room --labels \
   --hand-frames 2:3 --empty-frames 1 --turn-speed 2 --yaw-deg 60
 n_labels=$(ls "$work/r/groundtruth/labels" 2>/dev/null | wc -l)
 [ "$n_labels" -eq 4 ] && [ -s "$work/r/groundtruth/labels/0003.pgm" ] && ok "room: four label images" || bad "room: $n_labels label images"
@@ -51,21 +37,20 @@ done
 [ "$(sed -n 2p "$work/r/groundtruth/poses.csv" | cut -d, -f3-)" = "$(sed -n 3p "$work/r/groundtruth/poses.csv" | cut -d, -f3-)" ] \
   && ok "room: empty frame has the first real pose" || bad "room: empty frame pose"
 [ ! -e "$work/a/groundtruth/labels" ] && ok "clean: no labels unless asked" || bad "clean recording has labels"
-expect_status simulate-clean-labels 0 simulate --out "$work/l" --frames 2 --subject-seed 4 --noise none --labels
+check simulate-clean-labels 0 simulate --out "$work/l" --frames 2 --subject-seed 4 --noise none --labels
 [ -s "$work/l/groundtruth/labels/0001.pgm" ] && [ "$(wc -l <"$work/l/groundtruth/frames.csv")" -eq 3 ] \
   && ok "clean --labels: labels and frames.csv" || bad "clean --labels: files missing"
-expect_status simulate-bad-hand 2 simulate --out "$work/h1" --frames 4 --hand-frames 9:3
-expect_status simulate-bad-hand-text 2 simulate --out "$work/h2" --frames 4 --hand-frames x
-expect_status simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
-expect_status simulate-bad-scene 2 simulate --out "$work/h4" --frames 4 --scene bogus
-expect_status simulate-all-empty 2 simulate --out "$work/h5" --frames 4 --empty-frames 4
+check simulate-bad-hand 2 simulate --out "$work/h1" --frames 4 --hand-frames 9:3
+check simulate-bad-hand-text 2 simulate --out "$work/h2" --frames 4 --hand-frames x
+check simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
+check simulate-bad-scene 2 simulate --out "$work/h4" --frames 4 --scene bogus
+check simulate-all-empty 2 simulate --out "$work/h5" --frames 4 --empty-frames 4
 
-expect_status simulate-existing 2 simulate --out "$work/a" --frames 2
-expect_status simulate-bad-noise 2 simulate --out "$work/e" --noise kinect2
-expect_status simulate-head-without-landmarks 2 simulate --out "$work/f" --head "$work/h.ply"
+check simulate-existing 2 simulate --out "$work/a" --frames 2
+check simulate-bad-noise 2 simulate --out "$work/e" --noise kinect2
+check simulate-head-without-landmarks 2 simulate --out "$work/f" --head "$work/h.ply"
 printf 'ply\nformat ascii 1.0\nelement vertex 1\n' >"$work/bad.ply"
-expect_status simulate-bad-head 2 simulate --out "$work/g" --head "$work/bad.ply" --landmarks "$work/h.json"
-expect_status head-bad-fat 2 head --fat 2 --out "$work/x.ply" --landmarks-out "$work/x.json"
+check simulate-bad-head 2 simulate --out "$work/g" --head "$work/bad.ply" --landmarks "$work/h.json"
+check head-bad-fat 2 head --fat 2 --out "$work/x.ply" --landmarks-out "$work/x.json"
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+finish
