@@ -118,6 +118,30 @@ int FramePyramid::remove_flying_pixels(PixelBox box, const Vec3f& centre_cam, fl
   return kept;
 }
 
+int FramePyramid::keep_mask(std::span<const std::uint8_t> mask) noexcept {
+  FM_ASSERT(mask.size() == depth_.size(), "mask size does not match the intrinsics");
+  const int w = intr_[0].width;
+  int kept = 0;
+  PixelBox b{w, intr_[0].height, -1, -1};
+  for (int v = depth_box_.v0; v <= depth_box_.v1; ++v) {
+    for (int u = depth_box_.u0; u <= depth_box_.u1; ++u) {
+      const std::size_t i = at(u, v, w);
+      if (depth_[i] <= 0.0f) continue;
+      if (mask[i] == 0) {
+        depth_[i] = 0.0f;
+        continue;
+      }
+      ++kept;
+      b.u0 = std::min(b.u0, u);
+      b.u1 = std::max(b.u1, u);
+      b.v0 = std::min(b.v0, v);
+      b.v1 = std::max(b.v1, v);
+    }
+  }
+  depth_box_ = b.empty() ? PixelBox{} : b;
+  return kept;
+}
+
 int FramePyramid::mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept {
   const LevelIntrinsics& li = intr_[0];
   const float r2 = radius_m * radius_m;

@@ -59,6 +59,10 @@ class FramePyramid {
   // After convert_raw(): depth_m() = the flying-pixel-free converted depth inside the sphere,
   // 0 elsewhere (exactly load_raw + mask_outside_sphere). Returns the number of pixels kept.
   int keep_sphere(const Vec3f& centre_cam, float radius_m) noexcept;
+  // After load_raw() or keep_sphere(): sets to 0 every pixel of depth_m() whose mask value is 0
+  // (mask: width*height, level 0, e.g. a face segmentation). Returns the pixels kept.
+  // Pre: mask.size() == width*height.
+  int keep_mask(std::span<const std::uint8_t> mask) noexcept;
   // Sets to 0 every pixel of depth_m() whose 3-D point (camera frame) is farther than radius_m
   // from centre_cam. Returns the number of pixels kept.
   int mask_outside_sphere(const Vec3f& centre_cam, float radius_m) noexcept;

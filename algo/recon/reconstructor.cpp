@@ -13,6 +13,8 @@ Reconstructor::Reconstructor(const ReconstructorConfig& cfg)
 void Reconstructor::reset() noexcept {
   volume_.reset();
   T_last_ = Pose::Identity();
+  T_cam_head_last_ = Pose::Identity();
+  has_head_last_ = false;
   initialized_ = false;
   frames_fused_ = 0;
 }
@@ -32,34 +34,56 @@ void Reconstructor::fuse_and_predict(const Pose& T_world_cam, StageObserver* obs
 }
 
 FrameResult Reconstructor::process_frame(std::span<const std::uint16_t> raw, StageObserver* observer) noexcept {
-  FrameResult res;
-  res.T_world_cam = T_last_;
   frame_.convert_raw(raw);  // the ROI tolerates flying pixels; they are tested inside it only
   const HeadRoi roi = find_head_roi(frame_.converted_m(), frame_.intrinsics(0), cfg_.roi);
   if (!roi.found) {
     notify(observer, Stage::kPreprocess);
-    return res;
+    return FrameResult{};
   }
-  res.head_found = true;
-  res.roi_pixels = frame_.keep_sphere(roi.centre_cam, roi.radius_m);
+  const int kept = frame_.keep_sphere(roi.centre_cam, roi.radius_m);
   frame_.build_levels();
-  (void)frame_.drop_points_below(roi.centre_cam.y() + cfg_.roi.track_below_centre_m);
+  FrameResult res = process_prepared(HeadGuide{.centre_cam = roi.centre_cam}, observer);
+  res.roi_pixels = kept;
+  return res;
+}
+
+FrameResult Reconstructor::process_prepared(const HeadGuide& guide, StageObserver* observer) noexcept {
+  FrameResult res;
+  res.T_world_cam = T_last_;
+  res.head_found = true;
+  (void)frame_.drop_points_below(guide.centre_cam.y() + cfg_.roi.track_below_centre_m);
   notify(observer, Stage::kPreprocess);
   if (!initialized_) {
-    volume_.place(roi.centre_cam);  // world = this camera frame
+    if (!guide.trusted) return res;
+    volume_.place(guide.centre_cam);  // world = this camera frame
     initialized_ = true;
+    T_cam_head_last_ = guide.T_cam_head;
+    has_head_last_ = guide.has_pose;
     fuse_and_predict(T_last_, observer);
     res.fused = true;
     res.quality = TrackQuality::kGood;
     return res;
   }
   res.icp = icp_track(cfg_.icp, model_, frame_, T_last_, volume_.centre(), icp_ws_);
+  if (res.icp.quality == TrackQuality::kLost && guide.has_pose && has_head_last_) {
+    // World is attached to the head: the head moved by M = T_ch_now^-1 T_ch_last seen from the
+    // head, so the sensor moved around it by the inverse; T_world_cam = T_last (T_ch_last T_ch_now^-1).
+    const Pose seed = T_last_ * (T_cam_head_last_ * guide.T_cam_head.inverse());
+    // Association is projective into the model's camera: cast the model from the seed (guided
+    // by this frame's depth, as after fusion).
+    tiles_.build(frame_.depth_m());
+    raycast(volume_, seed, cfg_.raycast, model_, RaycastGuide{frame_.depth_m(), &tiles_});
+    res.icp = icp_track(cfg_.icp, model_, frame_, seed, volume_.centre(), icp_ws_);
+    res.reseeded = true;
+  }
   notify(observer, Stage::kTrack);
   res.quality = res.icp.quality;
-  if (res.quality == TrackQuality::kLost) return res;
+  if (res.quality == TrackQuality::kLost) return res;  // (a model cast from the seed serves the next frame as well)
   T_last_ = res.icp.T_world_cam;
   res.T_world_cam = T_last_;
-  if (res.quality == TrackQuality::kGood || cfg_.fuse_poor) {
+  T_cam_head_last_ = guide.T_cam_head;
+  has_head_last_ = guide.has_pose;
+  if (guide.trusted && (res.quality == TrackQuality::kGood || cfg_.fuse_poor)) {
     fuse_and_predict(T_last_, observer);
     res.fused = true;
   } else {

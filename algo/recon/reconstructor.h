@@ -47,13 +47,24 @@ struct ReconstructorConfig {
   bool fuse_poor = true;
 };
 
+// What a head tracker that runs before the core (algo/pose: pose, Kalman filter, face
+// segmentation) says of the frame it prepared (process_prepared()).
+struct HeadGuide {
+  Vec3f centre_cam = Vec3f::Zero();  // head centre, camera frame: the volume is placed here,
+                                     // tracking ignores points more than roi.track_below_centre_m below it
+  bool trusted = true;               // frames are fused (and the volume placed) only if trusted
+  bool has_pose = false;             // T_cam_head holds this frame's head pose: it seeds ICP after a loss
+  Pose T_cam_head = Pose::Identity();
+};
+
 struct FrameResult {
-  bool head_found = false;  // the ROI stand-in found a head; if not, nothing else happened
+  bool head_found = false;  // a head was found (ROI, or the caller's guide); if not, nothing else happened
   bool fused = false;
   TrackQuality quality = TrackQuality::kLost;
   Pose T_world_cam = Pose::Identity();  // the estimate; the last accepted pose when lost
   IcpResult icp;                        // default (iterations 0) for the first frame
   int roi_pixels = 0;                   // level-0 pixels kept by the ROI
+  bool reseeded = false;                // ICP from the last pose failed and ran again from the head pose
 };
 
 // Stages of one frame, for callers that time them (algo reads no clock, STYLE G4).
@@ -77,6 +88,14 @@ class Reconstructor {
   // recover. Pre: raw.size() == width*height (else FM_ASSERT). Allocates nothing.
   // `observer` (optional) hears the end of each stage that ran.
   FrameResult process_frame(std::span<const std::uint16_t> raw, StageObserver* observer = nullptr) noexcept;
+  // For callers that find and segment the head themselves (one mechanism: process_frame() is
+  // this with the ROI stand-in as the guide): prepare frame_to_prepare() (convert_raw or
+  // load_raw, masking, build_levels), then call process_prepared(). Tracking starts from the
+  // last accepted pose; if that fails and the guide has a head pose, ICP runs once more from
+  // the last accepted pose moved by the head motion the poses measured since then. Frames are
+  // fused only when guide.trusted. Allocates nothing.
+  FramePyramid& frame_to_prepare() noexcept { return frame_; }
+  FrameResult process_prepared(const HeadGuide& guide, StageObserver* observer = nullptr) noexcept;
 
   // Oriented points on the zero level set, head frame (see above), metres; clears and refills
   // both vectors (capacity reused). Empty before the first fused frame.
@@ -104,6 +123,8 @@ class Reconstructor {
   ModelPyramid model_;
   IcpWorkspace icp_ws_;
   Pose T_last_ = Pose::Identity();
+  Pose T_cam_head_last_ = Pose::Identity();  // the guide's head pose at the last accepted frame
+  bool has_head_last_ = false;
   bool initialized_ = false;
   int frames_fused_ = 0;
 };

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -155,6 +156,73 @@ TEST(Reconstructor, ALostFrameIsNotFusedAndTrackingRecovers) {
   const FrameResult back = rec.process_frame(s.frames[6]);  // the head comes back
   EXPECT_EQ(back.quality, TrackQuality::kGood);
   EXPECT_TRUE(back.fused);
+}
+
+// The path of a caller that finds the head itself (algo/pose): the ROI stand-in prepares the
+// frame here, and the guide carries the true head pose turned by a small error (the pose
+// estimator's: up to 2 deg and 3 mm per frame, so the seed's own error is up to twice that).
+FrameResult process_guided(Reconstructor& rec, const std::vector<std::uint16_t>& raw, const Eigen::Isometry3d* T_cam_head,
+                           std::mt19937& rng, bool trusted = true) {
+  FramePyramid& f = rec.frame_to_prepare();
+  f.convert_raw(raw);
+  const HeadRoi roi = find_head_roi(f.converted_m(), f.intrinsics(0), rec.config().roi);
+  EXPECT_TRUE(roi.found);
+  (void)f.keep_sphere(roi.centre_cam, roi.radius_m);
+  f.build_levels();
+  HeadGuide g{.centre_cam = roi.centre_cam, .trusted = trusted};
+  if (T_cam_head != nullptr) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const Vec3 axis = Vec3(u(rng), u(rng), u(rng)).normalized();
+    const Eigen::AngleAxisd err(2.0 * kPi / 180.0, axis);
+    Eigen::Isometry3d T = *T_cam_head;
+    T.linear() = T.linear() * err.toRotationMatrix();
+    T.translation() += 0.003 * Vec3(u(rng), u(rng), u(rng)).normalized();
+    g.has_pose = true;
+    g.T_cam_head = T.cast<float>();
+  }
+  return rec.process_prepared(g);
+}
+
+TEST(Reconstructor, HeadPoseReseedsTrackingAfterAJump) {
+  const test::Session& s = turn_session();
+  std::mt19937 rng(17);
+  for (const bool with_pose : {false, true}) {
+    SCOPED_TRACE(with_pose ? "with the head pose" : "without");
+    Reconstructor rec(test::small_config());
+    for (std::size_t k = 0; k < 6; ++k) {
+      const FrameResult r = process_guided(rec, s.frames[k], with_pose ? &s.T_cam_head[k] : nullptr, rng);
+      ASSERT_NE(r.quality, TrackQuality::kLost) << k;
+      EXPECT_FALSE(r.reseeded);
+    }
+    // yaw +12 -> -12 deg between frame 5 and 18: beyond ICP's jump limit (10 deg) from frame 5.
+    for (std::size_t k = 18; k < 21; ++k) {
+      const FrameResult r = process_guided(rec, s.frames[k], with_pose ? &s.T_cam_head[k] : nullptr, rng);
+      if (!with_pose) {
+        EXPECT_EQ(r.quality, TrackQuality::kLost) << k;
+        continue;
+      }
+      ASSERT_NE(r.quality, TrackQuality::kLost) << k;
+      EXPECT_EQ(r.reseeded, k == 18) << k;  // once tracking holds, ICP starts from its own last pose again
+      EXPECT_TRUE(r.fused);
+      // ICP, not the seed, sets the pose: the error is well below the seed's (2 x 2 deg).
+      const Pose err = test::true_T_world_cam(s, k).cast<float>().inverse() * r.T_world_cam;
+      EXPECT_LT(rotation_angle_rad(err) * 180.0 / kPi, 1.0) << k;
+    }
+  }
+}
+
+TEST(Reconstructor, UntrustedFramesAreNotFused) {
+  const test::Session& s = turn_session();
+  std::mt19937 rng(3);
+  Reconstructor rec(test::small_config());
+  const FrameResult first = process_guided(rec, s.frames[0], &s.T_cam_head[0], rng, false);
+  EXPECT_FALSE(first.fused);
+  EXPECT_FALSE(rec.initialized());  // the volume waits for a trusted frame
+  ASSERT_TRUE(process_guided(rec, s.frames[1], &s.T_cam_head[1], rng).fused);
+  const FrameResult untrusted = process_guided(rec, s.frames[2], &s.T_cam_head[2], rng, false);
+  EXPECT_NE(untrusted.quality, TrackQuality::kLost);  // tracked ...
+  EXPECT_FALSE(untrusted.fused);                     // ... but not fused
+  EXPECT_EQ(rec.frames_fused(), 1);
 }
 
 TEST(Reconstructor, NoHeadMeansNothingHappens) {
