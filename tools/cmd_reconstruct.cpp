@@ -1,4 +1,4 @@
-// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json]
+// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json] [--pose [--pose-model F]]
 // A recording (fakenect format) -> TSDF fusion with ICP tracking -> oriented points -> screened
 // Poisson -> trimmed to the observed face and neck -> PLY (metres, head frame).
 #include <cstdio>
@@ -9,12 +9,14 @@
 #include "storage/files/ply.h"
 #include "tools/commands.h"
 #include "tools/pipeline_steps.h"
+#include "tools/pose_steps.h"
 
 namespace fm::tools {
 namespace {
 
 struct ReconstructOptions {
-  std::string dir, out, profile_json;
+  std::string dir, out, profile_json, pose_model;
+  bool pose = false;
 };
 
 int fail(const std::string& what, int status) {
@@ -23,7 +25,12 @@ int fail(const std::string& what, int status) {
 }
 
 int run_reconstruct(const ReconstructOptions& o) {
-  auto run = reconstruct_recording(o.dir);
+  Result<pose::FaceModel> model = make_error(ErrorCode::kNotFound, "unused");
+  if (o.pose) {
+    model = load_face_model(o.pose_model);
+    if (!model) return fail(model.error().message, kExitBadInput);
+  }
+  auto run = reconstruct_recording(o.dir, o.pose ? &*model : nullptr);
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
   if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
   std::printf("facemorph reconstruct: %s -> %s\n", run->summary.c_str(), o.out.c_str());
@@ -40,6 +47,8 @@ void add_reconstruct_command(CLI::App& app, Runner& chosen) {
   sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
   sub->add_option("--out", o->out, "output mesh (PLY, metres, head frame)")->required();
   sub->add_option("--profile-json", o->profile_json, "write frame counts, stage timings and peak memory");
+  sub->add_flag("--pose", o->pose, "head pose + face/neck segmentation (issue 6) instead of the head-ROI stand-in");
+  sub->add_option("--pose-model", o->pose_model, "generic face model for --pose (default head_model.fmhm)");
   sub->callback([o, &chosen] { chosen = [o] { return run_reconstruct(*o); }; });
 }
 

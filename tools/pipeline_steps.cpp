@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include <Eigen/Geometry>
 
 #include "algo/mesh/mesh_checks.h"
+#include "algo/pose/head_tracker.h"
 #include "algo/recon/reconstructor.h"
 #include "algo/surface/poisson_reconstructor.h"
 #include "algo/surface/smooth_mesh.h"
@@ -266,7 +268,7 @@ nlohmann::ordered_json trajectory_errors(const std::vector<Eigen::Isometry3d>& T
 
 }  // namespace
 
-Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir) {
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model) {
   const auto t_start = Clock::now();
   auto src = ReplaySource::open(dir);
   if (!src) return std::move(src).error();
@@ -284,6 +286,13 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
     recon::ReconstructorConfig cfg;
     cfg.intrinsics = (*src)->info().intrinsics;
     recon::Reconstructor rec(cfg);
+    std::unique_ptr<pose::HeadTracker> tracker;
+    if (pose_model != nullptr) {
+      pose::HeadTrackerConfig pc;
+      pc.intrinsics = cfg.intrinsics;
+      tracker = std::make_unique<pose::HeadTracker>(pc, *pose_model);
+    }
+    double prev_time_s = 0.0;
     std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) *
                                    static_cast<std::size_t>(cfg.intrinsics.height));
     for (;;) {
@@ -293,7 +302,10 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
       ++total;
       timer.start();
       const bool was_initialized = rec.initialized();
-      const recon::FrameResult r = rec.process_frame(raw, &timer);
+      const float dt_s = total == 1 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_time_s);
+      prev_time_s = (*meta)->time_s;
+      const recon::FrameResult r = tracker ? pose::process_guided(rec, *tracker, raw, dt_s > 0.0f ? dt_s : 1.0f / 30.0f, &timer).recon
+                                           : rec.process_frame(raw, &timer);
       fused += r.fused;
       no_head += !r.head_found;
       lost += r.head_found && r.quality == recon::TrackQuality::kLost;

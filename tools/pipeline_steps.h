@@ -12,6 +12,7 @@
 
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
+#include "algo/pose/face_model.h"
 #include "sim/acquisition.h"
 #include "tools/head_options.h"
 
@@ -42,7 +43,9 @@ struct ReconstructionRun {
 
 // Replays `dir` through the reconstruction. Errors: the recording's own (kParse, kNotFound, ...),
 // kNumerical when nothing usable was fused or the mesh cannot be made clean.
-Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir);
+// pose_model (optional): use the head pose + segmentation stage (algo/pose HeadTrackerStage)
+// with this generic face instead of the head-ROI stand-in.
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model = nullptr);
 
 // Ground-truth head poses of a simulated recording (groundtruth/poses.csv, T_cam_head per
 // frame), or an empty vector when the recording has none. A present but malformed file is an error.

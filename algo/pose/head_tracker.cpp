@@ -36,4 +36,26 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
   return out;
 }
 
+GuidedFrame process_guided(recon::Reconstructor& rec, HeadTracker& tracker, std::span<const std::uint16_t> raw,
+                           float dt_s, recon::StageObserver* observer) noexcept {
+  GuidedFrame out;
+  recon::FramePyramid& frame = rec.frame_to_prepare();
+  frame.load_raw(raw);
+  out.track = tracker.process(frame, dt_s);
+  if (out.track.filtered.state == FilterState::kLost) return out;
+  if (out.track.segmented && out.track.segment.pixels > 0) {
+    (void)frame.keep_mask(tracker.mask());
+    frame.build_levels();
+  }
+  recon::HeadGuide guide;
+  const bool measured = out.track.filtered.accepted;
+  guide.T_cam_head = measured ? out.track.measurement.T_cam_head : out.track.filtered.T_cam_head;
+  guide.centre_cam = guide.T_cam_head.translation();
+  guide.trusted = out.track.filtered.trusted;
+  guide.has_pose = measured;
+  out.recon = rec.process_prepared(guide, observer);
+  out.recon.roi_pixels = out.track.segment.pixels;
+  return out;
+}
+
 }  // namespace fm::pose

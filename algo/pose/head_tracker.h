@@ -15,6 +15,7 @@
 #include "algo/pose/head_pose.h"
 #include "algo/pose/pose_filter.h"
 #include "algo/recon/head_roi.h"
+#include "algo/recon/reconstructor.h"
 #include "algo/recon/preprocess.h"
 
 namespace fm::pose {
@@ -59,5 +60,17 @@ class HeadTracker {
   FaceSegmenter segmenter_;
   float scale_ = 1.0f;  // of the model, from the last accepted measurement
 };
+
+// The tracker in front of the Reconstructor (issue 6, point 4; recon::Reconstructor::
+// process_prepared): raw -> the Reconstructor's frame (load_raw) -> tracker.process (crop,
+// pose, filter, mask) -> the frame restricted to the mask (keep_mask, levels rebuilt) ->
+// process_prepared with the guide {head centre, trusted, the measured pose}. No head (the filter
+// is lost): the Reconstructor does nothing (head_found false). Allocates nothing.
+struct GuidedFrame {
+  HeadTrackResult track;
+  recon::FrameResult recon;
+};
+GuidedFrame process_guided(recon::Reconstructor& rec, HeadTracker& tracker, std::span<const std::uint16_t> raw,
+                           float dt_s, recon::StageObserver* observer = nullptr) noexcept;
 
 }  // namespace fm::pose

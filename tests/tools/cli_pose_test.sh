@@ -36,6 +36,11 @@ expect_status pose-with-model 0 pose "$work/rec" --model "$work/m.fmhm" --frames
 head -c 200 "$work/m.fmhm" >"$work/trunc.fmhm"
 expect_status truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
 
+# The Reconstructor driven by the pose stage.
+expect_status reconstruct-pose 0 reconstruct "$work/rec" --pose --out "$work/mesh.ply"
+grep -q "(clean)" "$work/out" && ok "pose-driven mesh is clean" || bad "pose-driven mesh: $(cat "$work/out")"
+expect_status reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
+
 # Bad input.
 expect_status not-a-recording 2 pose "$work/nowhere"
 cp -r "$work/rec" "$work/nosidecar"; rm "$work/nosidecar/facemorph.json"

@@ -12,6 +12,7 @@
 #include "algo/pose/head_tracker.h"
 #include "algo/pose/pose_angles.h"
 #include "algo/recon/preprocess.h"
+#include "algo/recon/reconstructor.h"
 #include "sim/acquisition.h"
 #include "sim/head_generator.h"
 #include "sim/kinect_simulator.h"
@@ -243,6 +244,38 @@ TEST(HeadTracker, NoAllocationPerFrame) {
   EXPECT_EQ(g_allocations.load(), 0);
   EXPECT_TRUE(a.measurement.found);
   EXPECT_TRUE(c.measurement.found);
+}
+
+TEST(ProcessGuided, DrivesTheReconstructor) {
+  // A short turn (10 frames, +-8 deg) behind an empty frame: the stage keeps the empty frame
+  // and the untrusted first frames out of the volume, then fuses every frame, tracked.
+  sim::AcquisitionParams acq;
+  acq.frames = 10;
+  acq.yaw_deg = 8.0;
+  acq.seed = 4;
+  sim::SessionRenderer renderer(world().head.mesh, world().head.landmarks, acq, sim::KinectParams{});
+  recon::ReconstructorConfig cfg;
+  cfg.volume.resolution = 110;
+  cfg.volume.voxel_size_m = 0.003f;
+  cfg.volume.truncation_m = 0.012f;
+  recon::Reconstructor rec(cfg);
+  HeadTracker tracker(tracker_config(), world().model);
+  std::vector<std::uint16_t> raw(640 * 480, kKinectNoData);
+  EXPECT_FALSE(process_guided(rec, tracker, raw, 1.0f / 30.0f).recon.head_found);
+  int fused = 0;
+  for (int f = 0; f < renderer.num_frames(); ++f) {
+    renderer.render(f, raw);
+    const recon::FrameResult r = process_guided(rec, tracker, raw, 1.0f / 30.0f).recon;
+    EXPECT_TRUE(r.head_found) << f;
+    if (f >= 2) {
+      EXPECT_NE(r.quality, recon::TrackQuality::kLost) << f;  // trusted from the 3rd measurement
+    }
+    fused += r.fused;
+  }
+  EXPECT_EQ(fused, renderer.num_frames() - 2);
+  // The volume sits at the head centre of the first fused frame.
+  const Eigen::Isometry3d T0 = renderer.trajectory().T_cam_head(2);
+  EXPECT_LT((rec.volume().centre().cast<double>() - T0.translation()).norm(), 0.015);
 }
 
 }  // namespace
