@@ -130,7 +130,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
 
   AngleErrors meas_err, filt_err;
   std::vector<double> track_ms, preprocess_ms;
-  int visible_frames = 0, detected = 0, trusted_visible = 0, empty_frames = 0, false_detections = 0, false_trusted = 0;
+  int visible_frames = 0, detected = 0, trusted_visible = 0, reported_visible = 0, empty_frames = 0, false_detections = 0, false_trusted = 0;
   int rejected = 0, label_frames = 0;
   long long tp = 0, fp = 0, fn = 0;
   std::array<long long, 8> fp_by_label{};
@@ -165,6 +165,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
       ++visible_frames;
       if (r.measurement.found) ++detected;
       if (r.filtered.trusted) ++trusted_visible;
+      if (r.filtered.state != pose::FilterState::kLost) ++reported_visible;
       if (!truth->empty()) {
         if (r.measurement.found) meas_err.add(r.measurement.T_cam_head, (*truth)[k]);
         if (r.filtered.trusted) filt_err.add(r.filtered.T_cam_head, (*truth)[k]);
@@ -201,6 +202,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   j["frames"] = frames;
   j["visible_frames"] = visible_frames;
   j["detection_rate"] = visible_frames > 0 ? static_cast<double>(detected) / visible_frames : 0.0;
+  j["reported_rate"] = visible_frames > 0 ? static_cast<double>(reported_visible) / visible_frames : 0.0;
   j["trusted_rate"] = visible_frames > 0 ? static_cast<double>(trusted_visible) / visible_frames : 0.0;
   j["empty_frames"] = empty_frames;
   j["false_detections"] = false_detections;
@@ -219,8 +221,9 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   }
   j["timing_ms"] = {{"pose_kalman_segmentation", stats(track_ms)}, {"load_raw", stats(preprocess_ms)}};
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%zu frames, head measured in %d of %d visible (%.1f %%), trusted %.1f %%, false detections %d of %d empty",
+  std::snprintf(buf, sizeof buf, "%zu frames, head measured in %d of %d visible (%.1f %%), reported (tracking or coasting) %.1f %%, trusted %.1f %%, false detections %d of %d empty",
                 frames, detected, visible_frames, visible_frames > 0 ? 100.0 * detected / visible_frames : 0.0,
+                visible_frames > 0 ? 100.0 * reported_visible / visible_frames : 0.0,
                 visible_frames > 0 ? 100.0 * trusted_visible / visible_frames : 0.0, false_detections, empty_frames);
   run.summary = buf;
   if (!truth->empty()) {
