@@ -1,25 +1,12 @@
 #!/usr/bin/env bash
 # `facemorph pose` end to end on a short simulated recording, and its refusals of bad input.
 # Usage: cli_pose_test.sh [emulator...] path/to/facemorph
-set -u
-FM=("$@")
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-pass=0 fail=0
-ok() { echo "ok   $1"; pass=$((pass+1)); }
-bad() { echo "FAIL $1"; fail=$((fail+1)); }
-expect_status() {  # NAME STATUS ARGS...
-  local name=$1 want=$2; shift 2
-  "${FM[@]}" "$@" >"$work/out" 2>"$work/err"; local got=$?
-  if [ "$got" -ne "$want" ]; then bad "$name: status $got, expected $want: $(head -c 300 "$work/err")"; return; fi
-  if [ "$want" -ne 0 ] && [ "$(wc -l <"$work/err")" -ne 1 ]; then bad "$name: stderr is not one line"; return; fi
-  ok "$name"
-}
+source "$(dirname "$0")/cli_lib.sh" "$@"
 
-expect_status simulate 0 simulate --out "$work/rec" --frames 16 --yaw-deg 10 --subject-seed 3 --seed 5
-expect_status pose 0 pose "$work/rec" --profile-json "$work/prof.json"
+check simulate 0 simulate --out "$work/rec" --frames 16 --yaw-deg 10 --subject-seed 3 --seed 5
+check pose 0 pose "$work/rec" --profile-json "$work/prof.json"
 grep -q "filtered error median" "$work/out" && ok "errors printed" || bad "no errors printed: $(cat "$work/out")"
-expect_status pose-json 0 pose "$work/rec" --json
+check pose-json 0 pose "$work/rec" --json
 for key in detection_rate false_detections measurement_errors filtered_errors yaw_deg pitch_deg roll_deg centre_mm timing_ms; do
   grep -q "\"$key\"" "$work/out" && ok "json has $key" || bad "json lacks $key"
   grep -q "\"$key\"" "$work/prof.json" && ok "profile has $key" || bad "profile lacks $key"
@@ -28,30 +15,29 @@ rate=$(sed -n 's/.*"detection_rate": \([0-9.]*\).*/\1/p' "$work/out")
 awk -v r="$rate" 'BEGIN { exit !(r >= 0.9) }' && ok "detection rate $rate" || bad "detection rate $rate"
 
 # The model tool: a small model, used by pose; the same bytes twice.
-expect_status model-build 0 pose-model-build --out "$work/m.fmhm" --count 2
+check model-build 0 pose-model-build --out "$work/m.fmhm" --count 2
 "${FM[@]}" pose-model-build --out "$work/m2.fmhm" --count 2 >/dev/null 2>&1
 cmp -s "$work/m.fmhm" "$work/m2.fmhm" && ok "deterministic model" || bad "model differs between runs"
-expect_status pose-with-model 0 pose "$work/rec" --model "$work/m.fmhm" --frames-csv "$work/frames.csv"
+check pose-with-model 0 pose "$work/rec" --model "$work/m.fmhm" --frames-csv "$work/frames.csv"
 [ "$(wc -l <"$work/frames.csv")" -eq 17 ] && ok "frames csv" || bad "frames csv has $(wc -l <"$work/frames.csv") lines"
 head -c 200 "$work/m.fmhm" >"$work/trunc.fmhm"
-expect_status truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
+check truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
 
 # The Reconstructor driven by the pose stage.
-expect_status reconstruct-pose 0 reconstruct "$work/rec" --pose --out "$work/mesh.ply"
+check reconstruct-pose 0 reconstruct "$work/rec" --pose --out "$work/mesh.ply"
 grep -q "(clean)" "$work/out" && ok "pose-driven mesh is clean" || bad "pose-driven mesh: $(cat "$work/out")"
-expect_status reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
+check reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
 
 # Bad input.
-expect_status not-a-recording 2 pose "$work/nowhere"
+check not-a-recording 2 pose "$work/nowhere"
 cp -r "$work/rec" "$work/nosidecar"; rm "$work/nosidecar/facemorph.json"
-expect_status missing-sidecar 2 pose "$work/nosidecar"
+check missing-sidecar 2 pose "$work/nosidecar"
 cp -r "$work/rec" "$work/trunc"; f=$(sed -n 3p "$work/trunc/INDEX.txt"); head -c 1000 "$work/rec/$f" >"$work/trunc/$f"
-expect_status truncated-frame 2 pose "$work/trunc"
+check truncated-frame 2 pose "$work/trunc"
 cp -r "$work/rec" "$work/badgt"; head -n 4 "$work/rec/groundtruth/poses.csv" >"$work/badgt/groundtruth/poses.csv"
-expect_status short-ground-truth 2 pose "$work/badgt"
+check short-ground-truth 2 pose "$work/badgt"
 cp -r "$work/rec" "$work/badlabel"; mkdir -p "$work/badlabel/groundtruth/labels"; printf 'P5 10 10 255\nxx' >"$work/badlabel/groundtruth/labels/0000.pgm"
-expect_status malformed-labels 2 pose "$work/badlabel"
-expect_status bad-model 2 pose "$work/rec" --model "$work/rec/INDEX.txt"
+check malformed-labels 2 pose "$work/badlabel"
+check bad-model 2 pose "$work/rec" --model "$work/rec/INDEX.txt"
 
-echo "$pass passed, $fail failed"
-[ "$fail" -eq 0 ]
+finish
