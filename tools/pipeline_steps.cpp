@@ -266,6 +266,37 @@ nlohmann::ordered_json trajectory_errors(const std::vector<Eigen::Isometry3d>& T
   return j;
 }
 
+// The head pose during a scan (reconstruct --pose): the pose estimator's measurement at the
+// frame that set the world (the protocol starts facing the sensor, where the generic face fits
+// best) carried to frame k by the reconstruction's own tracking: T_cam_head(k) =
+// T_world_cam(k)^-1 T_cam_head(world frame) (world = that frame's camera). Errors per angle
+// (pose_angles convention) and of the head centre, against the truth, per tracked frame.
+nlohmann::ordered_json scan_pose_errors(const std::vector<Eigen::Isometry3d>& truth, const Eigen::Isometry3d& T_cam_head0,
+                                        const std::vector<std::pair<int, Eigen::Isometry3d>>& estimates) {
+  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  std::vector<double> yaw, pitch, roll, centre;
+  for (const auto& [k, T_world_cam] : estimates) {
+    const Eigen::Isometry3d est = T_world_cam.inverse() * T_cam_head0;
+    const Eigen::Isometry3d& t = truth[static_cast<std::size_t>(k)];
+    const pose::PoseAngles a = pose::pose_angles(est.linear().cast<float>());
+    const pose::PoseAngles b = pose::pose_angles(t.linear().cast<float>());
+    yaw.push_back(std::fabs(pose::angle_difference(a.yaw, b.yaw)) * kRadToDeg);
+    pitch.push_back(std::fabs(pose::angle_difference(a.pitch, b.pitch)) * kRadToDeg);
+    roll.push_back(std::fabs(pose::angle_difference(a.roll, b.roll)) * kRadToDeg);
+    centre.push_back((est.translation() - t.translation()).norm() * 1e3);
+  }
+  nlohmann::ordered_json j;
+  j["frames_compared"] = estimates.size();
+  const auto add = [&](const char* name, std::vector<double>& v) {
+    j[name] = {{"median", percentile(v, 0.5)}, {"p95", percentile(v, 0.95)}, {"max", percentile(v, 1.0)}};
+  };
+  add("yaw_deg", yaw);
+  add("pitch_deg", pitch);
+  add("roll_deg", roll);
+  add("centre_mm", centre);
+  return j;
+}
+
 }  // namespace
 
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model) {
@@ -275,10 +306,12 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   auto true_poses = read_true_poses(dir, (*src)->num_frames());
   if (!true_poses) return std::move(true_poses).error();
   StageTimer timer((*src)->num_frames());
+  const bool tracker_used = pose_model != nullptr;
   int total = 0, fused = 0, lost = 0, no_head = 0, world_frame = -1;
   std::vector<Vec3> points, normals;
   std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
   Vec3 pivot_world = Vec3::Zero();
+  Eigen::Isometry3d T_cam_head0 = Eigen::Isometry3d::Identity();  // the pose estimate at the world frame (--pose)
   double frames_rss_mb = 0.0;
   {
     // The per-frame state (volume, pyramids, frame buffer) lives only while frames come in, so
@@ -304,12 +337,17 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
       const bool was_initialized = rec.initialized();
       const float dt_s = total == 1 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_time_s);
       prev_time_s = (*meta)->time_s;
-      const recon::FrameResult r = tracker ? pose::process_guided(rec, *tracker, raw, dt_s > 0.0f ? dt_s : 1.0f / 30.0f, &timer).recon
-                                           : rec.process_frame(raw, &timer);
+      pose::GuidedFrame g;
+      if (tracker) g = pose::process_guided(rec, *tracker, raw, dt_s > 0.0f ? dt_s : 1.0f / 30.0f, &timer);
+      const recon::FrameResult r = tracker ? g.recon : rec.process_frame(raw, &timer);
       fused += r.fused;
       no_head += !r.head_found;
       lost += r.head_found && r.quality == recon::TrackQuality::kLost;
-      if (!was_initialized && rec.initialized()) world_frame = total - 1;
+      if (!was_initialized && rec.initialized()) {
+        world_frame = total - 1;
+        const pose::Pose& T = g.track.filtered.accepted ? g.track.measurement.T_cam_head : g.track.filtered.T_cam_head;
+        T_cam_head0 = T.cast<double>();
+      }
       if (r.head_found && r.quality != recon::TrackQuality::kLost) estimates.emplace_back(total - 1, r.T_world_cam.cast<double>());
     }
     timer.finish();
@@ -355,7 +393,10 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   j["trim_ms"] = trim_ms;
   j["smooth_ms"] = smooth_ms;
   j["mesh"] = {{"vertices", mesh->num_vertices()}, {"faces", mesh->num_faces()}, {"clean_face_mesh", report.is_clean_face_mesh()}};
-  if (!true_poses->empty()) j["trajectory"] = trajectory_errors(*true_poses, world_frame, estimates, pivot_world);
+  if (!true_poses->empty()) {
+    j["trajectory"] = trajectory_errors(*true_poses, world_frame, estimates, pivot_world);
+    if (tracker_used) j["scan_pose"] = scan_pose_errors(*true_poses, T_cam_head0, estimates);
+  }
   j["total_s"] = ms_since(t_start) / 1e3;
   j["frames_peak_rss_mb"] = frames_rss_mb;
   j["peak_rss_mb"] = peak_rss_mb();
