@@ -106,7 +106,7 @@ class StageTimer final : public recon::StageObserver {
   const std::vector<double>& frame_totals() const { return totals_; }
 
  private:
-  std::array<std::vector<double>, 4> ms_;
+  std::array<std::vector<double>, recon::kNumStages> ms_;
   std::vector<double> totals_;
   Clock::time_point last_, frame_start_;
   bool in_frame_ = false;
@@ -386,6 +386,11 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
        {"integrate", recon::Stage::kIntegrate}, {"raycast", recon::Stage::kRaycast}}};
   for (const auto& [name, stage] : stages) {
     j[name] = {{"median_ms", percentile(timer.samples(stage), 0.5)}, {"p95_ms", percentile(timer.samples(stage), 0.95)}};
+  }
+  if (tracker_used) {
+    // raw frame -> head pose, Kalman filter, face + neck mask (algo/pose), before the core
+    const auto& h = timer.samples(recon::Stage::kHead);
+    j["head"] = {{"median_ms", percentile(h, 0.5)}, {"p95_ms", percentile(h, 0.95)}};
   }
   j["frame"] = {{"median_ms", percentile(timer.frame_totals(), 0.5)}, {"p95_ms", percentile(timer.frame_totals(), 0.95)}};
   j["points"] = points.size();

@@ -42,6 +42,7 @@ GuidedFrame process_guided(recon::Reconstructor& rec, HeadTracker& tracker, std:
   recon::FramePyramid& frame = rec.frame_to_prepare();
   frame.load_raw(raw);
   out.track = tracker.process(frame, dt_s);
+  if (observer != nullptr) observer->stage_done(recon::Stage::kHead);
   if (out.track.filtered.state == FilterState::kLost) return out;
   if (out.track.segmented && out.track.segment.pixels > 0) {
     (void)frame.keep_mask(tracker.mask());

@@ -18,6 +18,7 @@
 // caller times the stages.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -68,7 +69,11 @@ struct FrameResult {
 };
 
 // Stages of one frame, for callers that time them (algo reads no clock, STYLE G4).
-enum class Stage : std::uint8_t { kPreprocess, kTrack, kIntegrate, kRaycast };
+// kHead is reported by callers that run a head tracker before the core (algo/pose
+// process_guided: raw frame in, head pose, Kalman filter, face segmentation); kPreprocess then
+// covers what the core adds (the mask applied, the levels rebuilt).
+enum class Stage : std::uint8_t { kPreprocess, kTrack, kIntegrate, kRaycast, kHead };
+inline constexpr std::size_t kNumStages = 5;
 
 // Called when a stage of process_frame() ends; the caller reads its own clock there.
 class StageObserver {
