@@ -133,6 +133,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   int visible_frames = 0, detected = 0, trusted_visible = 0, reported_visible = 0, empty_frames = 0, false_detections = 0, false_trusted = 0;
   int rejected = 0, label_frames = 0;
   long long tp = 0, fp = 0, fn = 0;
+  long long fn_measured = 0;  // missed face/neck pixels where the sensor measured a depth
   std::array<long long, 8> fp_by_label{};
   double prev_t = 0;
   for (std::size_t k = 0; k < frames; ++k) {
@@ -194,6 +195,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
         fp += m && !truth_fn;
         if (m && !truth_fn) ++fp_by_label[std::min<std::size_t>(img->pixels[i], 7)];
         fn += !m && truth_fn;
+        fn_measured += !m && truth_fn && pyr.converted_m()[i] > 0.0f;
       }
     }
   }
@@ -216,6 +218,9 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
     j["segmentation"] = {{"frames", label_frames},
                          {"precision", tp + fp > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 0.0},
                          {"recall", tp + fn > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fn) : 0.0},
+                         // Over the face/neck pixels with a measured depth: a depth-only mask cannot
+                         // hold a pixel the sensor left empty (dropout, projector shadow, grazing).
+                         {"recall_measured", tp + fn_measured > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fn_measured) : 0.0},
                          {"false_positive_pixels", {{"background", fp_by_label[0]}, {"hair", fp_by_label[3]},
                                                     {"torso", fp_by_label[4]}, {"other", fp_by_label[5]}}}};
   }
@@ -239,8 +244,9 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
     run.summary += buf;
   }
   if (label_frames > 0) {
-    std::snprintf(buf, sizeof buf, "\nsegmentation face+neck over %d frames: precision %.3f, recall %.3f", label_frames,
-                  j["segmentation"]["precision"].get<double>(), j["segmentation"]["recall"].get<double>());
+    std::snprintf(buf, sizeof buf, "\nsegmentation face+neck over %d frames: precision %.3f, recall %.3f (%.3f of the pixels with a depth)",
+                  label_frames, j["segmentation"]["precision"].get<double>(), j["segmentation"]["recall"].get<double>(),
+                  j["segmentation"]["recall_measured"].get<double>());
     run.summary += buf;
   }
   std::snprintf(buf, sizeof buf, "\npose+kalman+segmentation per frame: median %.2f ms, p95 %.2f ms (load_raw median %.2f ms)",

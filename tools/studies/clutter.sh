@@ -19,9 +19,10 @@ subjects=("$@")
 mkdir -p "$work"
 # yaw..centre: the pose estimator + Kalman filter (facemorph pose, filtered, trusted frames);
 # s_yaw..s_cen: the pose during the scan (reconstruct --pose: the first pose carried by the
-# reconstruction's tracking, profile key scan_pose); medians in degrees and mm.
-printf '%-4s %6s %6s %6s %7s %7s %6s %6s %6s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n' S yaw pitch roll centre found empty \
-  prec recall s_yaw s_pit s_roll s_cen fused mean_mm p95_mm compl lost pose_ms
+# reconstruction's tracking, profile key scan_pose); medians in degrees and mm. rec_m: recall over
+# the face/neck pixels where the sensor measured a depth.
+printf '%-4s %6s %6s %6s %7s %7s %6s %6s %6s %6s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n' S yaw pitch roll centre found empty \
+  prec recall rec_m s_yaw s_pit s_roll s_cen fused mean_mm p95_mm compl lost pose_ms
 for s in "${subjects[@]}"; do
   sex=f; [ $((s % 2)) -eq 0 ] && sex=m
   rec="$work/s$s"
@@ -42,7 +43,7 @@ e = p["filtered_errors"]
 seg = p.get("segmentation", {})
 print(f"{s:<4} {e['yaw_deg']['median']:6.2f} {e['pitch_deg']['median']:6.2f} {e['roll_deg']['median']:6.2f} "
       f"{e['centre_mm']['median']:7.2f} {p['detection_rate']:7.3f} {p['false_detections']:6} "
-      f"{seg.get('precision', float('nan')):6.3f} {seg.get('recall', float('nan')):6.3f} "
+      f"{seg.get('precision', float('nan')):6.3f} {seg.get('recall', float('nan')):6.3f} {seg.get('recall_measured', float('nan')):6.3f} "
       f"{r['scan_pose']['yaw_deg']['median']:6.2f} {r['scan_pose']['pitch_deg']['median']:6.2f} "
       f"{r['scan_pose']['roll_deg']['median']:6.2f} {r['scan_pose']['centre_mm']['median']:6.2f} "
       f"{r['frames_fused']:7} {c['mean_mm']:7.3f} {c['p95_mm']:7.3f} {c['completeness']:6.3f} {r['frames_lost']:4} "
