@@ -16,6 +16,7 @@
 #include "algo/surface/compare_surfaces.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
+#include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
 #include "tools/landmark_steps.h"
@@ -32,6 +33,7 @@ struct DemoOptions {
   std::string model;  // face shape model file (default: found as landmark_steps.h says)
   int frames = 150;
   bool json = false;
+  HeadFinderOptions head;
 };
 
 int fail(const std::string& what, int status) {
@@ -81,7 +83,9 @@ int run_demo(const DemoOptions& o) {
   spec.preview_png = (out / "frame0.png").string();
   auto frames = write_simulated_recording(*head, spec, out / "recording");
   if (!frames) return fail(frames.error().message, kExitInternal);
-  auto run = reconstruct_recording(out / "recording");
+  auto face = head_finder_model(o.head);
+  if (!face) return fail(face.error().message, kExitBadInput);
+  auto run = reconstruct_recording(out / "recording", *face ? &**face : nullptr);
   if (!run) return fail(run.error().message, kExitInternal);
   if (auto s = write_ply(out / "reconstruction.ply", run->mesh); !s) return fail(s.error().message, kExitBadInput);
   const double d_eye = (head->landmarks.left_eye - head->landmarks.right_eye).norm();
@@ -154,6 +158,7 @@ void add_demo_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--frames", o->frames, "frames at 30 Hz")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_flag("--json", o->json, "print one JSON object");
   sub->add_option("--model", o->model, "face shape model file (default: the one installed with facemorph)");
+  add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_demo(*o); }; });
 }
 

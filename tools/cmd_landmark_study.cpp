@@ -23,6 +23,7 @@
 #include "algo/surface/compare_surfaces.h"
 #include "sim/head_generator.h"
 #include "storage/files/atomic_write.h"
+#include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
 #include "tools/landmark_steps.h"
@@ -42,6 +43,7 @@ struct StudyOptions {
   std::uint32_t seed_base = 1;
   int frames = 150;
   bool json = false;
+  HeadFinderOptions head;
 };
 
 int fail(const std::string& what, int status) {
@@ -64,7 +66,8 @@ struct Row {
   bool measured_true_lm = false;
 };
 
-Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int i, std::mt19937& rng) {
+Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, const pose::FaceModel* face, int i,
+                        std::mt19937& rng) {
   std::uniform_real_distribution<double> fat_d(0.0, 1.0), size_d(0.9, 1.1);
   HeadChoice c;
   c.subject_seed = o.seed_base + static_cast<std::uint32_t>(i);
@@ -83,7 +86,7 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int
     auto w = write_simulated_recording(*head, spec, dir);
     if (!w) return std::move(w).error();
   }
-  auto run = reconstruct_recording(dir);
+  auto run = reconstruct_recording(dir, face);
   if (!run) return std::move(run).error();
   const auto t_fit = Clock::now();
   auto fit = ssm::fit_shape_model(model, run->mesh);
@@ -137,6 +140,8 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, int
 
 int run_study(const StudyOptions& o) {
   auto model = load_shape_model(o.model);
+  auto face = head_finder_model(o.head);
+  if (!face) return fail(face.error().message, kExitBadInput);
   if (!model) return fail(model.error().message, kExitBadInput);
   std::error_code ec;
   fs::create_directories(o.work, ec);
@@ -148,7 +153,7 @@ int run_study(const StudyOptions& o) {
   csv += "\n";
   std::vector<Row> rows;
   for (int i = 0; i < o.subjects; ++i) {
-    auto r = run_subject(o, model->model, i, rng);
+    auto r = run_subject(o, model->model, *face ? &**face : nullptr, i, rng);
     if (!r) return fail("subject " + std::to_string(o.seed_base + static_cast<std::uint32_t>(i)) + ": " + r.error().message, kExitInternal);
     csv += r->text + "\n";
     std::fprintf(stderr, "%s\n", r->text.c_str());
@@ -215,6 +220,7 @@ void add_landmark_study_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--work", o->work, "recordings are written (and reused) here")->capture_default_str();
   sub->add_option("--frames", o->frames, "frames per recording")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_option("--model", o->model, "shape model file");
+  add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_study(*o); }; });
 }
 

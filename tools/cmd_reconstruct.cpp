@@ -1,4 +1,4 @@
-// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json] [--pose [--pose-model F]]
+// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json] [--head-finder pose|roi] [--pose-model F]
 // A recording (fakenect format) -> TSDF fusion with ICP tracking -> oriented points -> screened
 // Poisson -> trimmed to the observed face and neck -> PLY (metres, head frame).
 #include <cstdio>
@@ -15,8 +15,8 @@ namespace fm::tools {
 namespace {
 
 struct ReconstructOptions {
-  std::string dir, out, profile_json, pose_model;
-  bool pose = false;
+  std::string dir, out, profile_json;
+  HeadFinderOptions head;
 };
 
 int fail(const std::string& what, int status) {
@@ -25,12 +25,9 @@ int fail(const std::string& what, int status) {
 }
 
 int run_reconstruct(const ReconstructOptions& o) {
-  Result<pose::FaceModel> model = make_error(ErrorCode::kNotFound, "unused");
-  if (o.pose) {
-    model = load_face_model(o.pose_model);
-    if (!model) return fail(model.error().message, kExitBadInput);
-  }
-  auto run = reconstruct_recording(o.dir, o.pose ? &*model : nullptr);
+  auto model = head_finder_model(o.head);
+  if (!model) return fail(model.error().message, kExitBadInput);
+  auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr);
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
   if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
   std::printf("facemorph reconstruct: %s -> %s\n", run->summary.c_str(), o.out.c_str());
@@ -47,8 +44,7 @@ void add_reconstruct_command(CLI::App& app, Runner& chosen) {
   sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
   sub->add_option("--out", o->out, "output mesh (PLY, metres, head frame)")->required();
   sub->add_option("--profile-json", o->profile_json, "write frame counts, stage timings and peak memory");
-  sub->add_flag("--pose", o->pose, "head pose + face/neck segmentation (issue 6) instead of the head-ROI stand-in");
-  sub->add_option("--pose-model", o->pose_model, "generic face model for --pose (default head_model.fmhm)");
+  add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_reconstruct(*o); }; });
 }
 

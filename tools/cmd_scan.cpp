@@ -15,6 +15,7 @@
 #include "storage/files/atomic_write.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
+#include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/landmark_steps.h"
 #include "tools/measurement_report.h"
@@ -29,6 +30,7 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 
 struct ScanOptions {
   std::string dir, mesh_out, landmarks_out, profile_json, model;
+  HeadFinderOptions head;
   bool json = false;
   double min_fused_share = 0.5;
 };
@@ -47,7 +49,9 @@ std::string join(const std::vector<std::string>& v) {
 int run_scan(const ScanOptions& o) {
   auto model = load_shape_model(o.model);  // before the long reconstruction: fail fast
   if (!model) return fail(model.error().message, kExitBadInput);
-  auto run = reconstruct_recording(o.dir);
+  auto face = head_finder_model(o.head);
+  if (!face) return fail(face.error().message, kExitBadInput);
+  auto run = reconstruct_recording(o.dir, *face ? &**face : nullptr);
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
   if (!o.mesh_out.empty()) {
     if (auto s = write_ply(o.mesh_out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
@@ -124,6 +128,7 @@ void add_scan_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--profile-json", o->profile_json, "write frame counts and stage timings");
   sub->add_option("--model", o->model, std::string("shape model file (default: $") + kShapeModelEnv + ", then next to the binary)");
   sub->add_flag("--json", o->json, "print one JSON object: the keys of features --json, plus landmarks_fitted and quality");
+  add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_scan(*o); }; });
 }
 

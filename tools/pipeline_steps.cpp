@@ -82,33 +82,42 @@ class StageTimer final : public recon::StageObserver {
   explicit StageTimer(std::size_t frames) {
     for (auto& v : ms_) v.reserve(frames);
     totals_.reserve(frames);
+    core_totals_.reserve(frames);
   }
   // Starts a frame (and closes the previous one).
   void start() noexcept {
     finish();
     frame_start_ = last_ = Clock::now();
+    head_ms_ = 0.0;
     in_frame_ = true;
   }
-  // Closes the current frame: its total is the time from start() to its last stage.
+  // Closes the current frame: its total is the time from start() to its last stage; the core's
+  // total leaves out the head stage (the reconstruction core's four stages only).
   void finish() noexcept {
     if (in_frame_ && totals_.size() < totals_.capacity()) {
-      totals_.push_back(std::chrono::duration<double, std::milli>(last_ - frame_start_).count());
+      const double total = std::chrono::duration<double, std::milli>(last_ - frame_start_).count();
+      totals_.push_back(total);
+      core_totals_.push_back(total - head_ms_);
     }
     in_frame_ = false;
   }
   void stage_done(recon::Stage stage) noexcept override {
     const auto now = Clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
     auto& v = ms_[static_cast<std::size_t>(stage)];
-    if (v.size() < v.capacity()) v.push_back(std::chrono::duration<double, std::milli>(now - last_).count());
+    if (v.size() < v.capacity()) v.push_back(ms);
+    if (stage == recon::Stage::kHead) head_ms_ += ms;
     last_ = now;
   }
   const std::vector<double>& samples(recon::Stage s) const { return ms_[static_cast<std::size_t>(s)]; }
   const std::vector<double>& frame_totals() const { return totals_; }
+  const std::vector<double>& core_totals() const { return core_totals_; }
 
  private:
   std::array<std::vector<double>, recon::kNumStages> ms_;
-  std::vector<double> totals_;
+  std::vector<double> totals_, core_totals_;
   Clock::time_point last_, frame_start_;
+  double head_ms_ = 0.0;
   bool in_frame_ = false;
 };
 
@@ -266,7 +275,7 @@ nlohmann::ordered_json trajectory_errors(const std::vector<Eigen::Isometry3d>& T
   return j;
 }
 
-// The head pose during a scan (reconstruct --pose): the pose estimator's measurement at the
+// The head pose during a scan (reconstruct --head-finder pose): the pose estimator's measurement at the
 // frame that set the world (the protocol starts facing the sensor, where the generic face fits
 // best) carried to frame k by the reconstruction's own tracking: T_cam_head(k) =
 // T_world_cam(k)^-1 T_cam_head(world frame) (world = that frame's camera). Errors per angle
@@ -311,7 +320,7 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   std::vector<Vec3> points, normals;
   std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
   Vec3 pivot_world = Vec3::Zero();
-  Eigen::Isometry3d T_cam_head0 = Eigen::Isometry3d::Identity();  // the pose estimate at the world frame (--pose)
+  Eigen::Isometry3d T_cam_head0 = Eigen::Isometry3d::Identity();  // the pose estimate at the world frame (head finder pose)
   double frames_rss_mb = 0.0;
   {
     // The per-frame state (volume, pyramids, frame buffer) lives only while frames come in, so
@@ -392,7 +401,13 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
     const auto& h = timer.samples(recon::Stage::kHead);
     j["head"] = {{"median_ms", percentile(h, 0.5)}, {"p95_ms", percentile(h, 0.95)}};
   }
-  j["frame"] = {{"median_ms", percentile(timer.frame_totals(), 0.5)}, {"p95_ms", percentile(timer.frame_totals(), 0.95)}};
+  // frame: the core's four stages (preprocess + track + integrate + raycast) per frame;
+  // frame_with_head adds the head stage (--head-finder pose).
+  j["frame"] = {{"median_ms", percentile(timer.core_totals(), 0.5)}, {"p95_ms", percentile(timer.core_totals(), 0.95)}};
+  if (tracker_used) {
+    j["frame_with_head"] = {{"median_ms", percentile(timer.frame_totals(), 0.5)},
+                            {"p95_ms", percentile(timer.frame_totals(), 0.95)}};
+  }
   j["points"] = points.size();
   j["poisson_ms"] = poisson_ms;
   j["trim_ms"] = trim_ms;

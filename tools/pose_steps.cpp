@@ -255,4 +255,21 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   return run;
 }
 
+void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o) {
+  sub.add_option("--head-finder", o.finder,
+                 "pose: head pose + Kalman filter + face/neck mask (a real room); roi: the nearest-blob "
+                 "sphere (a plain wall behind)")
+      ->check(CLI::IsMember({"pose", "roi"}))
+      ->capture_default_str();
+  sub.add_option("--pose-model", o.pose_model,
+                 std::string("generic face model for --head-finder pose (default: $") + kFaceModelEnv + ", then next to the binary)");
+}
+
+Result<std::optional<pose::FaceModel>> head_finder_model(const HeadFinderOptions& o) {
+  if (o.finder == "roi") return std::optional<pose::FaceModel>{};
+  auto m = load_face_model(o.pose_model);
+  if (!m) return std::move(m).error();
+  return std::optional<pose::FaceModel>(std::move(*m));
+}
+
 }  // namespace fm::tools

@@ -4,7 +4,10 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
+
+#include <CLI/CLI.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -24,6 +27,17 @@ Result<pose::FaceModel> load_face_model(const std::string& explicit_path);
 
 // The face model from the SSM mean (its surface points and its chin landmark, head frame).
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
+
+// How the reconstruction finds the head (reconstruct, scan, demo, landmark-study):
+// "pose" (default): head pose + Kalman filter + face/neck mask (algo/pose), robust to a room;
+// "roi": the nearest-blob sphere stand-in of algo/recon (a plain wall behind, nobody else).
+struct HeadFinderOptions {
+  std::string finder = "pose";
+  std::string pose_model;  // generic face model file (default as load_face_model says)
+};
+void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o);
+// The face model for "pose", nothing for "roi". Errors: those of load_face_model.
+Result<std::optional<pose::FaceModel>> head_finder_model(const HeadFinderOptions& o);
 
 struct PoseRun {
   nlohmann::ordered_json report;  // frames, detection, errors, segmentation, timing

@@ -24,10 +24,10 @@ head -c 200 "$work/m.fmhm" >"$work/trunc.fmhm"
 check truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
 
 # The Reconstructor driven by the pose stage.
-check reconstruct-pose 0 reconstruct "$work/rec" --pose --out "$work/mesh.ply" --profile-json "$work/rprof.json"
+check reconstruct-pose 0 reconstruct "$work/rec" --head-finder pose --out "$work/mesh.ply" --profile-json "$work/rprof.json"
 grep -q "(clean)" "$work/out" && ok "pose-driven mesh is clean" || bad "pose-driven mesh: $(cat "$work/out")"
 has_keys "$work/rprof.json" head scan_pose yaw_deg pitch_deg roll_deg centre_mm trajectory
-check reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
+check reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
 
 # Bad input.
 check not-a-recording 2 pose "$work/nowhere"

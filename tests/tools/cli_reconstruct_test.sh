@@ -7,6 +7,9 @@ source "$(dirname "$0")/cli_lib.sh" "$@"
 check simulate 0 simulate --out "$work/rec" --frames 24 --yaw-deg 15 --subject-seed 2 --seed 5
 check reconstruct 0 reconstruct "$work/rec" --out "$work/mesh.ply" --profile-json "$work/prof.json"
 grep -q "(clean)" "$work/out" && ok "mesh is clean" || bad "mesh not clean: $(cat "$work/out")"
+check reconstruct-roi 0 reconstruct "$work/rec" --head-finder roi --out "$work/mesh_roi.ply"
+grep -q "(clean)" "$work/out" && ok "roi mesh is clean" || bad "roi mesh not clean: $(cat "$work/out")"
+check bad-head-finder 2 reconstruct "$work/rec" --head-finder nose --out "$work/x.ply"
 for key in frames_total frames_fused frames_lost preprocess track integrate raycast median_ms p95_ms poisson_ms total_s peak_rss_mb; do
   grep -q "\"$key\"" "$work/prof.json" && ok "profile has $key" || bad "profile lacks $key"
 done

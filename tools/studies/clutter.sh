@@ -3,7 +3,7 @@
 # For each subject S: a room recording (hair cap, chair, second person behind, a hand in front
 # of the face over frames 60..70, the wall 2 m behind, 15 empty frames first), +-YAW deg,
 # TURN left-right turns; `facemorph pose` (pose errors, detection, segmentation against the
-# labels) and `facemorph reconstruct --pose` + `compare` against the true head.
+# labels) and `facemorph reconstruct --head-finder pose` + `compare` against the true head.
 # Prints one row per subject; the JSON reports stay in WORKDIR.
 #
 # Usage: tools/studies/clutter.sh FACEMORPH WORKDIR [YAW_DEG] [TURN_SPEED] [SUBJECTS...]
@@ -18,7 +18,7 @@ subjects=("$@")
 [ ${#subjects[@]} -gt 0 ] || subjects=(1 2 3 4 5)
 mkdir -p "$work"
 # yaw..centre: the pose estimator + Kalman filter (facemorph pose, filtered, trusted frames);
-# s_yaw..s_cen: the pose during the scan (reconstruct --pose: the first pose carried by the
+# s_yaw..s_cen: the pose during the scan (reconstruct --head-finder pose: the first pose carried by the
 # reconstruction's tracking, profile key scan_pose); medians in degrees and mm. rec_m: recall over
 # the face/neck pixels where the sensor measured a depth.
 printf '%-4s %6s %6s %6s %7s %7s %6s %6s %6s %6s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n' S yaw pitch roll centre found empty \
@@ -30,7 +30,7 @@ for s in "${subjects[@]}"; do
   "$fm" simulate --out "$rec" --scene room --subject-seed "$s" --sex $sex --seed $((100 + s)) --yaw-deg "$yaw" \
     --turn-speed "$turn" --empty-frames 15 --frames 165 >/dev/null
   "$fm" pose "$rec" --json >"$work/pose$s.json"
-  "$fm" reconstruct "$rec" --pose --out "$work/mesh$s.ply" --profile-json "$work/recon$s.json" >/dev/null
+  "$fm" reconstruct "$rec" --head-finder pose --out "$work/mesh$s.ply" --profile-json "$work/recon$s.json" >/dev/null
   "$fm" compare --mesh "$work/mesh$s.ply" --reference "$rec/groundtruth/head.ply" \
     --landmarks "$rec/groundtruth/landmarks.json" --json >"$work/compare$s.json"
   python3 - "$work" "$s" <<'PY'
