@@ -36,10 +36,14 @@ build: deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
 	cmake --build $(BUILD_DIR) -j$(JOBS)
 
-# Sanitizers on optimised code (-O2 -g): the suites build 1 mm meshes and whole heads, which an
-# -O0 build runs 5-10x slower; ASan and UBSan find the same faults at -O2.
+# Sanitizers on optimised code (-O2 -g1): the suites build 1 mm meshes and whole heads, which an
+# -O0 build runs 5-10x slower; ASan and UBSan find the same faults at -O2. -g1 (line tables
+# only) keeps file:line in the sanitizers' stack traces and compiles about 1.7x faster than -g
+# (measured on algo/pose/head_pose.cpp: 51 s against 89 s, machine loaded).
+ASAN_OPT := -O2 -g1 -DNDEBUG
 build-asan: deps
-	cmake -S . -B $(ASAN_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFM_SANITIZE=ON -DFM_BUILD_BENCHMARKS=OFF $(CMAKE_ARGS)
+	cmake -S . -B $(ASAN_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFM_SANITIZE=ON -DFM_BUILD_BENCHMARKS=OFF \
+	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
 	cmake --build $(ASAN_DIR) -j$(JOBS)
 
 demo: build
