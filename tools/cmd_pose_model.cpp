@@ -1,9 +1,12 @@
-// facemorph pose-model-build --out data/pose/head_model.fmhm [--count N] [--cell-m F]
+// facemorph pose-model-build --out data/pose/head_model.fmhm [--count N] [--modes K] [--cell-m F]
 // The generic face model of the pose and segmentation stages (issue 6, docs/pose.md): the
 // vertex-wise mean of N generator heads (fixed topology; identity seeds 200000.., sex
-// alternating, fat 0.5, size 1), restricted to the template's face and neck regions
-// (sim::template_vertex_regions: no hair, no torso), one vertex per cube of --cell-m (the one
-// nearest the cube's centre), with area-weighted vertex normals of the mean mesh.
+// alternating, fat spread evenly over 0..1 within each sex, size 1: the fit estimates a
+// scale), restricted to the template's face and neck regions (sim::template_vertex_regions:
+// no hair, no torso), one vertex per cube of --cell-m (the one nearest the cube's centre), with
+// area-weighted vertex normals of the mean mesh; and the K principal components of the N heads
+// over those vertices, each scaled by its standard deviation.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +15,8 @@
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "sim/head_generator.h"
 #include "sim/labels.h"
@@ -23,7 +28,8 @@ namespace {
 
 struct PoseModelOptions {
   std::string out;
-  int count = 20;
+  int count = 100;
+  int modes = 12;
   double cell_m = 0.004;
 };
 
@@ -45,14 +51,18 @@ std::vector<Vec3> vertex_normals(const TriMesh& m) {
 
 int run_pose_model(const PoseModelOptions& o) {
   TriMesh mean;
+  std::vector<std::vector<Vec3>> heads;  // vertices of each head
+  const int per_sex = (o.count + 1) / 2;
   for (int i = 0; i < o.count; ++i) {
-    const sim::HeadParams hp{i % 2 == 0 ? sim::Sex::kFemale : sim::Sex::kMale, static_cast<std::uint32_t>(200000 + i), 0.5, 1.0};
-    const sim::GeneratedHead h = sim::generate_head(hp);
+    const double fat = (static_cast<double>(i / 2) + 0.5) / static_cast<double>(per_sex);
+    const sim::HeadParams hp{i % 2 == 0 ? sim::Sex::kFemale : sim::Sex::kMale, static_cast<std::uint32_t>(200000 + i), fat, 1.0};
+    sim::GeneratedHead h = sim::generate_head(hp);
     if (i == 0) {
       mean = h.mesh;
     } else {
       for (std::size_t v = 0; v < mean.vertices.size(); ++v) mean.vertices[v] += h.mesh.vertices[v];
     }
+    heads.push_back(std::move(h.mesh.vertices));
   }
   for (Vec3& v : mean.vertices) v /= static_cast<double>(o.count);
   const std::vector<Vec3> normals = vertex_normals(mean);
@@ -77,11 +87,36 @@ int run_pose_model(const PoseModelOptions& o) {
     m.normals.push_back(normals[v].cast<float>());
     m.region.push_back(labels[v] == sim::PixelLabel::kFace ? pose::FaceRegion::kFace : pose::FaceRegion::kNeck);
   }
+  // Principal components over the kept vertices: the eigenvectors of the N x N Gram matrix of
+  // the deviations (N heads << 3n coordinates), mode k = X v_k / sqrt(N - 1) (its standard
+  // deviation times the unit direction); sign: the largest coordinate positive (deterministic).
+  const std::size_t n = m.points.size();
+  const int k_max = std::min({o.modes, o.count - 1, pose::kMaxShapeModes});
+  if (k_max > 0) {
+    Eigen::MatrixXd X(3 * n, o.count);
+    std::size_t row = 0;
+    for (const auto& [key, dv] : cells) {
+      for (int h = 0; h < o.count; ++h) X.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
+      ++row;
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(X.transpose() * X);
+    m.num_modes = k_max;
+    for (int k = 0; k < k_max; ++k) {
+      const Eigen::Index c = o.count - 1 - k;  // eigenvalues ascending
+      Eigen::VectorXd mode = X * es.eigenvectors().col(c) / std::sqrt(static_cast<double>(o.count - 1));
+      Eigen::Index at = 0;
+      (void)mode.cwiseAbs().maxCoeff(&at);
+      if (mode(at) < 0) mode = -mode;
+      for (std::size_t i = 0; i < n; ++i) m.modes.push_back(mode.segment<3>(static_cast<Eigen::Index>(3 * i)).cast<float>());
+      std::printf("facemorph pose-model-build: mode %d sd %.2f mm (rms over the points)\n", k + 1,
+                  1e3 * mode.norm() / std::sqrt(static_cast<double>(n)));
+    }
+  }
   if (auto s = write_face_model(o.out, m); !s) return fail(s.error().message, kExitBadInput);
   int face = 0;
   for (const pose::FaceRegion r : m.region) face += r == pose::FaceRegion::kFace;
-  std::printf("facemorph pose-model-build: mean of %d heads, %zu points (%d face, %zu neck) -> %s\n", o.count, m.points.size(),
-              face, m.points.size() - static_cast<std::size_t>(face), o.out.c_str());
+  std::printf("facemorph pose-model-build: mean of %d heads, %zu points (%d face, %zu neck), %d shape modes -> %s\n", o.count,
+              m.points.size(), face, m.points.size() - static_cast<std::size_t>(face), m.num_modes, o.out.c_str());
   return kExitOk;
 }
 
@@ -92,6 +127,9 @@ void add_pose_model_command(CLI::App& app, Runner& chosen) {
   CLI::App* sub = app.add_subcommand("pose-model-build", "generic face model (face + neck) for pose and segmentation");
   sub->add_option("--out", o->out, "output file (.fmhm)")->required();
   sub->add_option("--count", o->count, "generator heads averaged")->check(CLI::Range(1, 1000))->capture_default_str();
+  sub->add_option("--modes", o->modes, "shape modes kept (principal components; at most count - 1)")
+      ->check(CLI::Range(0, pose::kMaxShapeModes))
+      ->capture_default_str();
   sub->add_option("--cell-m", o->cell_m, "one point per cube of this size (metres)")->check(CLI::Range(0.001, 0.05))->capture_default_str();
   sub->callback([o, &chosen] { chosen = [o] { return run_pose_model(*o); }; });
 }

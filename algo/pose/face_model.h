@@ -1,10 +1,12 @@
 // The generic face model of the pose and segmentation stages (issue 6): points with outward
-// normals on the face and the front of the neck, in the head frame (metres, +y up, +z out of
-// the face, +x the subject's left, origin near the head centre; DESIGN.md). Built from any
-// point set of that region, in practice the mean of the committed face shape model
-// (data/ssm/face_model.fmssm, 2760 points on a 4 mm grid, read by the tool that composes).
+// normals on the face and the neck, in the head frame (metres, +y up, +z out of the face, +x
+// the subject's left, origin near the head centre; DESIGN.md), and optionally shape modes.
+// The committed one (data/pose/head_model.fmhm) is `facemorph pose-model-build`'s mean of
+// generator heads with their principal components; make_face_model() builds a rigid one from
+// any point set of that region (the tools use it for the face shape model's mean).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -20,12 +22,31 @@ using recon::Vec3f;
 
 enum class FaceRegion : std::uint8_t { kFace = 1, kNeck = 2 };  // values as sim::PixelLabel
 
+// Shape modes: the fits estimate at most this many (the pose fit's normal equations are fixed-size).
+inline constexpr int kMaxShapeModes = 12;
+
+// Coefficients of the shape modes, in standard deviations of the population (b_k ~ N(0, 1)).
+struct ShapeCoeffs {
+  std::array<float, kMaxShapeModes> b{};
+};
+
 struct FaceModel {
-  std::vector<Vec3f> points;   // head frame, metres
-  std::vector<Vec3f> normals;  // unit, outward
+  std::vector<Vec3f> points;   // head frame, metres: the mean shape
+  std::vector<Vec3f> normals;  // unit, outward (of the mean shape)
   std::vector<FaceRegion> region;
   float spacing_m = 0.004f;    // typical distance between neighbouring points
+  // Shape modes (principal components of the generator's heads, each scaled by its standard
+  // deviation), mode k of point i at modes[k * size() + i]: a head of the population is
+  // points[i] + sum_k b_k modes[k * size() + i]. num_modes = 0: a rigid model.
+  int num_modes = 0;
+  std::vector<Vec3f> modes;
   std::size_t size() const noexcept { return points.size(); }
+  const Vec3f& mode(int k, std::size_t i) const noexcept { return modes[static_cast<std::size_t>(k) * size() + i]; }
+  Vec3f shaped_point(std::size_t i, const ShapeCoeffs& c) const noexcept {
+    Vec3f p = points[i];
+    for (int k = 0; k < num_modes; ++k) p += c.b[static_cast<std::size_t>(k)] * mode(k, i);
+    return p;
+  }
 };
 
 struct FaceModelParams {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "algo/core/assert.h"
+#include "algo/pose/pose_angles.h"
 
 namespace fm::pose {
 namespace {
@@ -31,14 +32,40 @@ void morph_line(const std::uint8_t* in, std::uint8_t* out, int lo, int hi, int s
 
 FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, const SegmentParams& p)
     : p_(p), li_(recon::level_intrinsics(intr, 0, false)), spacing_m_(model.spacing_m) {
+  std::vector<std::size_t> kept;
   for (std::size_t i = 0; i < model.size(); ++i) {
     if (model.region[i] == FaceRegion::kNeck && !p_.include_neck) continue;
     points_.push_back(model.points[i]);
     normals_.push_back(model.normals[i]);
+    kept.push_back(i);
+  }
+  num_modes_ = std::min(model.num_modes, kMaxShapeModes);
+  for (int m = 0; m < num_modes_; ++m) {
+    for (const std::size_t i : kept) modes_.push_back(model.mode(m, i));
+  }
+  // The chin: the lowest face point near the midline facing forwards.
+  bool have_chin = false;
+  Vec3f chin = Vec3f::Zero();
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    if (model.region[i] != FaceRegion::kFace || std::fabs(model.points[i].x()) > 0.01f || model.normals[i].z() < 0.3f) continue;
+    if (!have_chin || model.points[i].y() < chin.y()) chin = model.points[i];
+    have_chin = true;
+  }
+  pivot_ = Vec3f(0.0f, chin.y() - p_.pivot_below_chin_m, chin.z() - p_.pivot_behind_chin_m);
+  head_weight_.assign(points_.size(), 1.0f);
+  if (p_.neck_twist && have_chin) {
+    const float y1 = chin.y() - p_.neck_head_below_chin_m, y0 = chin.y() - p_.neck_torso_below_chin_m;
+    for (std::size_t j = 0; j < kept.size(); ++j) {
+      if (model.region[kept[j]] != FaceRegion::kNeck) continue;
+      const float t = std::clamp((points_[j].y() - y0) / (y1 - y0), 0.0f, 1.0f);
+      head_weight_[j] = t * t * (3.0f - 2.0f * t);
+    }
   }
   const auto n = static_cast<std::size_t>(li_.width) * static_cast<std::size_t>(li_.height);
   mask_.assign(n, 0);
   tmp_.assign(n, 0);
+  inner_.assign(n, 0);
+  closed_.assign(n, 0);
   zbuf_.assign(n, 0.0f);
   ztmp_.assign(n, 0.0f);
 }
@@ -57,24 +84,14 @@ void FaceSegmenter::clear() noexcept {
   last_box_ = recon::PixelBox{};
 }
 
-void FaceSegmenter::dilate(const recon::PixelBox& b, int r) noexcept {
+void FaceSegmenter::morph(std::vector<std::uint8_t>& buf, const recon::PixelBox& b, int r, bool dilate) noexcept {
   if (r <= 0 || b.empty()) return;
   const int w = li_.width;
   for (int v = b.v0; v <= b.v1; ++v) {
     const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(w);
-    morph_line(mask_.data() + row, tmp_.data() + row, b.u0, b.u1, 1, r, true);
+    morph_line(buf.data() + row, tmp_.data() + row, b.u0, b.u1, 1, r, dilate);
   }
-  for (int u = b.u0; u <= b.u1; ++u) morph_line(tmp_.data() + u, mask_.data() + u, b.v0, b.v1, w, r, true);
-}
-
-void FaceSegmenter::erode(const recon::PixelBox& b, int r) noexcept {
-  if (r <= 0 || b.empty()) return;
-  const int w = li_.width;
-  for (int v = b.v0; v <= b.v1; ++v) {
-    const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(w);
-    morph_line(mask_.data() + row, tmp_.data() + row, b.u0, b.u1, 1, r, false);
-  }
-  for (int u = b.u0; u <= b.u1; ++u) morph_line(tmp_.data() + u, mask_.data() + u, b.v0, b.v1, w, r, false);
+  for (int u = b.u0; u <= b.u1; ++u) morph_line(tmp_.data() + u, buf.data() + u, b.v0, b.v1, w, r, dilate);
 }
 
 // Pixels of the mask without a model depth take the nearest one along the row, then the column.
@@ -101,13 +118,22 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
   }
 }
 
-SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale) noexcept {
+SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale,
+                                     const ShapeCoeffs& shape, bool keep_dropouts) noexcept {
   FM_ASSERT(depth_m.size() == mask_.size(), "FaceSegmenter::segment: depth size differs from the intrinsics");
   clear_box(last_box_);
   const int w = li_.width, h = li_.height;
   recon::PixelBox box{w, h, -1, -1};
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    const Vec3f p = T_cam_head.linear() * (scale * points_[i]) + T_cam_head.translation();
+  const std::size_t np = points_.size();
+  // The torso's pose: the head turned back by its yaw about the top of the neck (head frame).
+  const float yaw = pose_angles(T_cam_head.linear()).yaw;
+  const Eigen::Matrix3f Ry = Eigen::AngleAxisf(-yaw, Vec3f::UnitY()).toRotationMatrix();
+  for (std::size_t i = 0; i < np; ++i) {
+    Vec3f q = points_[i];
+    for (int m = 0; m < num_modes_; ++m) q += shape.b[static_cast<std::size_t>(m)] * modes_[static_cast<std::size_t>(m) * np + i];
+    const float wh = head_weight_[i];
+    if (wh < 1.0f) q = wh * q + (1.0f - wh) * (pivot_ + Ry * (q - pivot_));
+    const Vec3f p = T_cam_head.linear() * (scale * q) + T_cam_head.translation();
     const Vec3f n = T_cam_head.linear() * normals_[i];
     if (p.z() <= 0.1f || n.dot(p) >= 0.0f) continue;
     const float fu = li_.fx * p.x() / p.z() + li_.cx, fv = li_.fy * p.y() / p.z() + li_.cy;
@@ -135,20 +161,48 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
   const int rc = p_.close_radius_px;
   const recon::PixelBox work = grow(box, rc + 1, w, h);
   last_box_ = work;
-  dilate(work, rc);
-  erode(work, rc);
-  erode(work, p_.erode_px);
+  morph(mask_, work, rc, true);
+  morph(mask_, work, rc, false);
+  morph(mask_, work, p_.erode_px, false);
   fill_depth(work, rc + 1);
+  // The interior of the silhouette (inner_): there a pixel without a measured depth may be kept.
+  const bool holes = keep_dropouts && p_.hole_interior_px >= 0;
+  auto rows = [&](std::vector<std::uint8_t>& from, std::vector<std::uint8_t>& to) {
+    for (int v = work.v0; v <= work.v1; ++v) {
+      const auto row = static_cast<std::ptrdiff_t>(static_cast<std::size_t>(v) * static_cast<std::size_t>(w));
+      std::copy(from.begin() + row + work.u0, from.begin() + row + work.u1 + 1, to.begin() + row + work.u0);
+    }
+  };
+  if (holes) {
+    rows(mask_, inner_);
+    morph(inner_, work, p_.hole_interior_px, false);
+  }
+  // The depth test; a dropout stays a candidate (inner_) for now.
+  for (int v = work.v0; v <= work.v1; ++v) {
+    for (int u = work.u0; u <= work.u1; ++u) {
+      const std::size_t k = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
+      const bool in_model = mask_[k] != 0;
+      out.model_pixels += in_model;
+      const float d = depth_m[k], zm = zbuf_[k];
+      const bool candidate = holes && in_model && d <= 0.0f && inner_[k] != 0;
+      if (holes) inner_[k] = candidate ? 1 : 0;
+      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - p_.band_front_m && d <= zm + p_.band_back_m ? 1 : 0;
+    }
+  }
+  // A candidate dropout is kept iff the kept pixels enclose it (their closing by
+  // hole_close_px): a hole in the face, not the sensor's shadow along the outline, which
+  // borders the background on one side.
+  if (holes) {
+    rows(mask_, closed_);
+    morph(closed_, work, p_.hole_close_px, true);
+    morph(closed_, work, p_.hole_close_px, false);
+  }
   recon::PixelBox kept{w, h, -1, -1};
   for (int v = work.v0; v <= work.v1; ++v) {
     for (int u = work.u0; u <= work.u1; ++u) {
       const std::size_t k = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
+      if (holes && inner_[k] != 0 && closed_[k] != 0) mask_[k] = 1;
       if (mask_[k] == 0) continue;
-      ++out.model_pixels;
-      const float d = depth_m[k], zm = zbuf_[k];
-      const bool keep = d > 0.0f && zm > 0.0f && d >= zm - p_.band_front_m && d <= zm + p_.band_back_m;
-      mask_[k] = keep ? 1 : 0;
-      if (!keep) continue;
       ++out.pixels;
       kept.u0 = std::min(kept.u0, u);
       kept.v0 = std::min(kept.v0, v);

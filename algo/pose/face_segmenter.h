@@ -1,10 +1,12 @@
 // Face and neck segmentation (issue 6, point 3; DESIGN.md data flow): the generic face model,
-// placed by the head pose, is projected into the depth image as a sparse mask (each model
-// point facing the camera marks a small square, keeping the nearest model depth), densified by
-// a morphological closing (dilation then erosion) and a final erosion, and then a pixel is kept
-// only where the measured depth agrees with the model's projected depth within a band: a hand
-// or an object in front of the face, the background, the shoulders below the neck (outside
-// the model) and hair standing off the skin are dropped.
+// shaped (its modes' coefficients, from the pose fit), placed by the head pose, its neck
+// twisted back towards the shoulders, is projected into the depth image as a sparse mask (each
+// model point facing the camera marks a small square, keeping the nearest model depth),
+// densified by a morphological closing (dilation then erosion) and a final erosion, and then a
+// pixel is kept only where the measured depth agrees with the model's projected depth within a
+// band: a hand or an object in front of the face, the background, the shoulders below the neck
+// (outside the model) and hair standing off the skin are dropped. Dropouts of the sensor
+// enclosed by kept pixels inside the silhouette are kept (SegmentParams::hole_interior_px).
 //
 // Output: a mask over the level-0 depth image (uint8, 1 = face or neck, 0 = other), with the
 // bounding box of the set pixels. All buffers are sized at construction; segment() allocates
@@ -25,12 +27,30 @@ struct SegmentParams {
   float splat_scale = 0.75f;   // splat half-size = splat_scale * (model spacing in pixels), >= 1 px
   int close_radius_px = 3;     // closing: dilate then erode by this (square structuring element)
   int erode_px = 1;            // then erode the closed mask: the splats and the closing overshoot the
-                               // model's outline onto the hair and the shoulders (room scene, with the
-                               // scaled model: erode 1 / splat 0.75: precision 0.993, recall 0.928;
-                               // erode 1 / splat 0.5: 0.997, 0.912)
+                               // model's outline onto the hair and the shoulders (room scene, five
+                               // subjects, shaped model: erode 0: precision down to 0.965)
   float band_front_m = 0.015f;  // measured depth may be this much nearer than the model ...
   float band_back_m = 0.030f;   // ... or this much farther (the generic model is not the person)
+  // A pixel without a measured depth (a dropout of the sensor) is kept iff it lies
+  // hole_interior_px inside the model's silhouette (nothing contradicts the model there) and
+  // the kept pixels enclose it (inside their closing by hole_close_px): near the outline the
+  // dropouts are the sensor's shadow on the background or the hair. -1: never. Measured (five
+  // subjects, +-40 and +-60 deg): the enclosure test took precision from 0.979 to >= 0.983.
+  int hole_interior_px = 1;
+  int hole_close_px = 5;
   bool include_neck = true;
+  // The neck twists: rigid with the head down to neck_head_below_chin_m below the chin, with
+  // the torso from neck_torso_below_chin_m on, blended in between (smoothstep weight w: a neck
+  // point sits at w x (head pose) + (1 - w) x (torso pose)). The torso is taken as the head
+  // turned back by its yaw (relative to facing the camera) about the top of the neck,
+  // pivot_below_chin_m below and pivot_behind_chin_m behind the chin: the protocol turns the
+  // head, not the body. Measured (room scene, +-40 deg): the rigid neck misses a band of
+  // several pixels where the neck meets the shoulders on the side turned away.
+  bool neck_twist = true;
+  float neck_head_below_chin_m = 0.02f;
+  float neck_torso_below_chin_m = 0.11f;
+  float pivot_below_chin_m = 0.01f;
+  float pivot_behind_chin_m = 0.10f;
 };
 
 struct SegmentResult {
@@ -45,7 +65,12 @@ class FaceSegmenter {
 
   // depth_m: level-0 depth (metres, 0 = invalid), width*height. Pre: size matches (FM_ASSERT).
   // scale: of the model, as the pose fit found it (p_cam = T_cam_head * (scale * p_model)).
-  SegmentResult segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale = 1.0f) noexcept;
+  // shape: of the model's modes, as the pose fit found it (the mean if all zero).
+  // keep_dropouts: keep the pixels without a depth inside the silhouette (hole_interior_px);
+  // the caller passes false when the pose was not measured in this frame (coasting: an
+  // occluder may cover the face, and its dropouts would pass for the face's).
+  SegmentResult segment(std::span<const float> depth_m, const Pose& T_cam_head, float scale = 1.0f,
+                        const ShapeCoeffs& shape = {}, bool keep_dropouts = true) noexcept;
 
   // Empties the mask (a frame without a pose).
   void clear() noexcept;
@@ -58,15 +83,19 @@ class FaceSegmenter {
 
  private:
   void clear_box(const recon::PixelBox& b) noexcept;
-  void dilate(const recon::PixelBox& b, int r) noexcept;  // mask_ in place (tmp_ as scratch)
-  void erode(const recon::PixelBox& b, int r) noexcept;
+  // Dilation (dilate) or erosion of buf inside b by a (2r+1)^2 square, in place (tmp_ as scratch).
+  void morph(std::vector<std::uint8_t>& buf, const recon::PixelBox& b, int r, bool dilate) noexcept;
   void fill_depth(const recon::PixelBox& b, int r) noexcept;
 
   SegmentParams p_;
   recon::LevelIntrinsics li_;
   std::vector<Vec3f> points_, normals_;
+  int num_modes_ = 0;
+  std::vector<Vec3f> modes_;  // mode k of point i at [k * points_.size() + i]
+  std::vector<float> head_weight_;  // 1: moves with the head; 0: with the torso (neck_twist)
+  Vec3f pivot_ = Vec3f::Zero();     // head frame
   float spacing_m_;
-  std::vector<std::uint8_t> mask_, tmp_;
+  std::vector<std::uint8_t> mask_, tmp_, inner_, closed_;
   std::vector<float> zbuf_, ztmp_;
   recon::PixelBox last_box_;  // the region written by the previous call (cleared first)
 };

@@ -1,5 +1,6 @@
 #include "algo/pose/head_pose.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -43,6 +44,7 @@ inline bool faces_camera(const Vec3f& p_cam, const Vec3f& n_cam) noexcept { retu
 }  // namespace
 
 HeadPoseEstimator::HeadPoseEstimator(const FaceModel& model, const HeadPoseParams& p) : p_(p) {
+  std::vector<std::size_t> kept;
   int k = 0;
   for (std::size_t i = 0; i < model.size(); ++i) {
     if (model.region[i] != FaceRegion::kFace) continue;
@@ -50,51 +52,107 @@ HeadPoseEstimator::HeadPoseEstimator(const FaceModel& model, const HeadPoseParam
     if (k++ % p_.model_stride != 0) continue;
     points_.push_back(model.points[i]);
     normals_.push_back(model.normals[i]);
+    kept.push_back(i);
+  }
+  num_modes_ = std::min(model.num_modes, kMaxShapeModes);
+  for (int m = 0; m < num_modes_; ++m) {
+    for (const std::size_t i : kept) modes_.push_back(model.mode(m, i));
   }
 }
 
+Vec3f HeadPoseEstimator::shaped(std::size_t i, const ShapeCoeffs& c) const noexcept {
+  Vec3f p = points_[i];
+  for (int m = 0; m < num_modes_; ++m) p += c.b[static_cast<std::size_t>(m)] * modes_[static_cast<std::size_t>(m) * points_.size() + i];
+  return p;
+}
+
 HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                float scale, int iterations, bool shrink) const noexcept {
+                                float scale, const ShapeCoeffs& shape, int iterations, bool shrink,
+                                bool with_shape) const noexcept {
+  const bool fit_shape = with_shape && p_.estimate_shape && num_modes_ > 0 &&
+                         std::fabs(pose_angles(initial.linear()).yaw) <= p_.max_shape_yaw_deg * kDegToRad;
+  // The rigid fit solves 7 unknowns, not 7 + kMaxShapeModes (x 6 the cost per point).
+  return fit_shape ? fit_impl<kMaxShapeModes>(map, li, initial, scale, shape, iterations, shrink)
+                   : fit_impl<0>(map, li, initial, scale, shape, iterations, shrink);
+}
+
+template <int K>
+HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+                                     float scale, const ShapeCoeffs& shape, int iterations, bool shrink) const noexcept {
+  // Unknowns: rotation (3), translation (3), log scale, then K shape coefficients; fixed size
+  // (no allocation), the unused ones pinned.
+  constexpr int kN = 7 + K;
+  using Mat = Eigen::Matrix<double, kN, kN>;
+  using VecN = Eigen::Matrix<double, kN, 1>;
   float s = scale;
+  ShapeCoeffs sh = shape;
+  const bool fit_shape = K > 0;
+  const int modes = K > 0 ? std::min(num_modes_, K) : 0;
+  // Shaped points only when the shape is estimated or not the mean.
+  bool shaped_points = fit_shape;
+  for (int m = 0; m < num_modes_; ++m) shaped_points = shaped_points || sh.b[static_cast<std::size_t>(m)] != 0.0f;
+  auto model_point = [&](std::size_t i) { return shaped_points ? shaped(i, sh) : points_[i]; };
+  const std::size_t np = points_.size();
   const float cos_max = std::cos(p_.max_normal_angle_deg * kDegToRad);
   Pose T = initial;
   const float ratio = iterations > 1 ? std::pow(p_.max_dist_end_m / p_.max_dist_start_m, 1.0f / static_cast<float>(iterations - 1)) : 1.0f;
   float tau = shrink ? p_.max_dist_start_m : p_.max_dist_end_m * 2.0f;
   for (int it = 0; it < iterations; ++it) {
-    Eigen::Matrix<double, 7, 7> A = Eigen::Matrix<double, 7, 7>::Zero();
-    Eigen::Matrix<double, 7, 1> b = Eigen::Matrix<double, 7, 1>::Zero();
+    Mat A = Mat::Zero();
+    VecN b = VecN::Zero();
     int n = 0;
     const Vec3f c = T.translation();
-    for (std::size_t i = 0; i < points_.size(); ++i) {
-      const Vec3f p_cam = T.linear() * (s * points_[i]) + c;
+    for (std::size_t i = 0; i < np; ++i) {
+      const Vec3f p_cam = T.linear() * (s * model_point(i)) + c;
       const Vec3f n_cam = T.linear() * normals_[i];
       if (!faces_camera(p_cam, n_cam)) continue;
       const Association a = associate(map, li, p_cam, n_cam, cos_max);
       if (!a.ok || (a.p_cam - a.q).norm() > tau) continue;
       const float r = a.nq.dot(a.p_cam - a.q);
-      Eigen::Matrix<double, 7, 1> J;
-      J.head<3>() = (a.p_cam - c).cross(a.nq).cast<double>();
-      J.segment<3>(3) = a.nq.cast<double>();
+      VecN J = VecN::Zero();  // (7 + K)
+      J.template head<3>() = (a.p_cam - c).cross(a.nq).cast<double>();
+      J.template segment<3>(3) = a.nq.cast<double>();
       J(6) = p_.estimate_scale ? static_cast<double>(a.nq.dot(a.p_cam - c)) : 0.0;
-      A.selfadjointView<Eigen::Lower>().rankUpdate(J);
+      if constexpr (K > 0) {
+        const Vec3f nm = s * (T.linear().transpose() * a.nq);  // d r / d b_m = nq . R s mode_m
+        for (int m = 0; m < modes; ++m) J(7 + m) = static_cast<double>(nm.dot(modes_[static_cast<std::size_t>(m) * np + i]));
+      }
+      A.template selfadjointView<Eigen::Lower>().rankUpdate(J);
       b -= J * static_cast<double>(r);
       ++n;
     }
     if (n < 6) break;
-    A = A.selfadjointView<Eigen::Lower>();
+    A = A.template selfadjointView<Eigen::Lower>();
     A.diagonal().array() += static_cast<double>(p_.damping) * static_cast<double>(n);
     // Prior on log scale towards 0 (scale 1); without scale estimation the 7th unknown is pinned.
     const double wp = p_.estimate_scale ? static_cast<double>(p_.scale_prior) * static_cast<double>(n) * 1e-4 : 1.0;
     A(6, 6) += wp;
     b(6) -= wp * static_cast<double>(std::log(s));
-    const Eigen::Matrix<double, 7, 1> x = A.ldlt().solve(b);
+    // Prior on the shape towards the shape given (the mean, or the session's estimate); the
+    // modes not estimated are pinned.
+    for (int m = 0; m < K; ++m) {
+      if (m < modes) {
+        const auto k = static_cast<std::size_t>(m);
+        A(7 + m, 7 + m) += static_cast<double>(p_.shape_prior_m2);
+        b(7 + m) -= static_cast<double>(p_.shape_prior_m2) * static_cast<double>(sh.b[k] - shape.b[k]);
+      } else {
+        A(7 + m, 7 + m) += 1.0;
+      }
+    }
+    const VecN x = A.ldlt().solve(b);
     if (!x.allFinite()) break;
-    const Eigen::Vector3f w = x.head<3>().cast<float>();
+    const Eigen::Vector3f w = x.template head<3>().template cast<float>();
     const float angle = w.norm();
     const Eigen::Matrix3f dR = angle > 0 ? Eigen::AngleAxisf(angle, w / angle).toRotationMatrix() : Eigen::Matrix3f::Identity();
     T.linear() = dR * T.linear();
-    T.translation() += x.segment<3>(3).cast<float>();
+    T.translation() += x.template segment<3>(3).template cast<float>();
     s = std::fmin(p_.max_scale, std::fmax(p_.min_scale, s * std::exp(static_cast<float>(x(6)))));
+    if constexpr (K > 0) {
+      for (int m = 0; m < modes; ++m) {
+        float& bm = sh.b[static_cast<std::size_t>(m)];
+        bm = std::fmin(p_.max_shape_sd, std::fmax(-p_.max_shape_sd, bm + static_cast<float>(x(7 + m))));
+      }
+    }
     // Re-orthonormalise (float drift over many steps).
     const Eigen::Quaternionf q(T.linear());
     T.linear() = q.normalized().toRotationMatrix();
@@ -104,10 +162,12 @@ HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::L
   HeadPose out;
   out.T_cam_head = T;
   out.scale = s;
+  out.shape = sh;
+  out.shape_fitted = fit_shape;
   int facing = 0, visible = 0, inliers = 0, free_space = 0;
   double sse = 0;
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    const Vec3f p_cam = T.linear() * (s * points_[i]) + T.translation();
+  for (std::size_t i = 0; i < np; ++i) {
+    const Vec3f p_cam = T.linear() * (s * model_point(i)) + T.translation();
     const Vec3f n_cam = T.linear() * normals_[i];
     if (!faces_camera(p_cam, n_cam) || p_cam.z() <= 0.1f) continue;
     ++facing;
@@ -145,7 +205,7 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
     Pose T0 = Pose::Identity();
     T0.linear() = rotation_from_angles(a);
     T0.translation() = head_centre_cam;
-    HeadPose r = fit(map, li, T0, 1.0f, p_.iterations, true);
+    HeadPose r = fit(map, li, T0, 1.0f, ShapeCoeffs{}, p_.iterations, true, false);
     r.hypothesis = static_cast<int>(h);
     // Score: inliers weighted by their share (many points, well explained) -- a wrong yaw can
     // explain a few points tightly, the right one explains most of the visible face.
@@ -155,12 +215,19 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
       best = r;
     }
   }
+  // The winner, refined with the shape (a rigid model: nothing more to fit).
+  if (num_modes_ > 0 && p_.estimate_shape && best.inliers > 0 &&
+      std::fabs(pose_angles(best.T_cam_head.linear()).yaw) <= p_.max_shape_yaw_deg * kDegToRad) {
+    const int h = best.hypothesis;
+    best = fit(map, li, best.T_cam_head, best.scale, ShapeCoeffs{}, p_.refine_iterations, false, true);
+    best.hypothesis = h;
+  }
   return best;
 }
 
 HeadPose HeadPoseEstimator::refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                   float scale, int iterations) const noexcept {
-  return fit(map, li, initial, scale, iterations < 0 ? p_.refine_iterations : iterations, false);
+                                   float scale, int iterations, const ShapeCoeffs& shape, bool fit_shape) const noexcept {
+  return fit(map, li, initial, scale, shape, iterations < 0 ? p_.refine_iterations : iterations, false, fit_shape);
 }
 
 }  // namespace fm::pose

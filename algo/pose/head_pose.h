@@ -41,6 +41,21 @@ struct HeadPoseParams {
   bool estimate_scale = true;
   float scale_prior = 0.02f;
   float min_scale = 0.85f, max_scale = 1.15f;
+  // Shape: a rigid mean face fits another person's face with a view-dependent bias (measured:
+  // a model made from the subject's own head gives 0.3 deg median yaw error where the mean
+  // gives 6 deg, the fit trading rotation for translation along the face's near-degenerate
+  // direction). With the model's shape modes the fit also estimates their coefficients
+  // (MAP: sum of squared point-to-plane residuals + shape_prior_m2 x sum (b_k - c_k)^2, b_k in
+  // standard deviations, c the prior's centre, clamped to +-max_shape_sd). The yaw hypotheses
+  // run with the mean shape; the best is then refined with the shape.
+  // The shape is estimated only from views within max_shape_yaw_deg of facing the camera: the
+  // modes are symmetric, and with half of the face hidden they trade against the yaw (measured:
+  // a single frame at 55 deg, 5 deg of yaw error with the shape fitted, < 4 without). Other
+  // views keep the shape they are given.
+  bool estimate_shape = true;
+  float max_shape_yaw_deg = 25.0f;
+  float shape_prior_m2 = 1e-5f;     // ~ a 3 mm residual per point
+  float max_shape_sd = 3.0f;
   float score_dist_m = 0.008f;      // inlier (score) distance at the end
   // Free space: a visible model point whose pixel sees a surface more than free_space_m BEHIND
   // it would have been seen (it is in free space): a flat wall or a box fitted by the face
@@ -59,6 +74,8 @@ struct HeadPose {
   bool found = false;
   Pose T_cam_head = Pose::Identity();
   float scale = 1.0f;        // of the model: p_cam = T_cam_head * (scale * p_model)
+  ShapeCoeffs shape;         // of the model's modes (p_model = FaceModel::shaped_point)
+  bool shape_fitted = false; // shape estimated in this fit (else the one given)
   float rms_m = 0;           // point-to-plane, inliers
   float inlier_share = 0;    // inliers / model points facing the camera inside the image
   int inliers = 0;
@@ -74,19 +91,29 @@ class HeadPoseEstimator {
   // head_centre_cam (metres, camera frame). map/li: one pyramid level (level 1 is plenty).
   HeadPose estimate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li,
                     const Vec3f& head_centre_cam) const noexcept;
-  // From a prior pose, `iterations` ICP steps (refine_iterations if < 0).
+  // From a prior pose (and scale, and shape: the start and the centre of the shape prior),
+  // `iterations` ICP steps (refine_iterations if < 0).
+  // fit_shape false: the shape stays the one given.
   HeadPose refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                  float scale = 1.0f, int iterations = -1) const noexcept;
+                  float scale = 1.0f, int iterations = -1, const ShapeCoeffs& shape = {},
+                  bool fit_shape = true) const noexcept;
 
   const HeadPoseParams& params() const noexcept { return p_; }
+  int num_modes() const noexcept { return num_modes_; }  // estimated (0: rigid)
 
  private:
   HeadPose fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-               float scale, int iterations, bool shrink) const noexcept;
+               float scale, const ShapeCoeffs& shape, int iterations, bool shrink, bool with_shape) const noexcept;
+  template <int K>  // K: shape coefficients estimated (0: rigid + scale)
+  HeadPose fit_impl(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
+                    float scale, const ShapeCoeffs& shape, int iterations, bool shrink) const noexcept;
+  Vec3f shaped(std::size_t i, const ShapeCoeffs& c) const noexcept;
 
   HeadPoseParams p_;
   std::vector<Vec3f> points_;
   std::vector<Vec3f> normals_;
+  int num_modes_ = 0;
+  std::vector<Vec3f> modes_;  // mode k of point i at [k * points_.size() + i]
 };
 
 }  // namespace fm::pose

@@ -18,7 +18,11 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
     const recon::PointNormalMap& map = frame.map(cfg_.pose_level);
     const recon::LevelIntrinsics& li = frame.intrinsics(cfg_.pose_level);
     if (tracking) {
-      out.measurement = estimator_.refine(map, li, prior, scale_);
+      ShapeCoeffs mean_shape;
+      if (shape_n_ > 0) {
+        for (std::size_t k = 0; k < mean_shape.b.size(); ++k) mean_shape.b[k] = shape_sum_.b[k] / static_cast<float>(shape_n_);
+      }
+      out.measurement = estimator_.refine(map, li, prior, scale_, -1, mean_shape, shape_n_ < cfg_.shape_frames);
       if (!out.measurement.found) out.measurement = estimator_.estimate(map, li, centre);
     } else {
       out.measurement = estimator_.estimate(map, li, centre);
@@ -26,12 +30,21 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
   }
   out.filtered = filter_.step(out.measurement.found ? &out.measurement.T_cam_head : nullptr, dt_s);
   if (out.filtered.state != FilterState::kLost) {
-    if (out.filtered.accepted) scale_ = out.measurement.scale;
+    if (out.filtered.accepted) {
+      scale_ = out.measurement.scale;
+      shape_ = out.measurement.shape;
+      if (out.measurement.shape_fitted) {
+        for (std::size_t k = 0; k < shape_sum_.b.size(); ++k) shape_sum_.b[k] += shape_.b[k];
+        ++shape_n_;
+      }
+    }
     const Pose& T = out.filtered.accepted ? out.measurement.T_cam_head : out.filtered.T_cam_head;
-    out.segment = segmenter_.segment(frame.depth_m(), T, scale_);
+    out.segment = segmenter_.segment(frame.depth_m(), T, scale_, shape_, out.filtered.accepted);
     out.segmented = true;
   } else {
     segmenter_.clear();
+    shape_sum_ = ShapeCoeffs{};  // the next track may be somebody else
+    shape_n_ = 0;
   }
   return out;
 }

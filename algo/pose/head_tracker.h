@@ -27,6 +27,9 @@ struct HeadTrackerConfig {
   PoseFilterParams filter;
   SegmentParams segment;
   int pose_level = 1;            // pyramid level the ICP runs on
+  // The person's shape is final after this many fitted frames of a track (then the pose fits
+  // are rigid + scale: ~1/6 of the cost per point).
+  int shape_frames = 30;
   float crop_radius_m = 0.20f;   // frame kept around the head candidate
 };
 
@@ -48,6 +51,9 @@ class HeadTracker {
   void reset() noexcept {
     filter_.reset();
     scale_ = 1.0f;
+    shape_ = ShapeCoeffs{};
+    shape_sum_ = ShapeCoeffs{};
+    shape_n_ = 0;
   }
 
   std::span<const std::uint8_t> mask() const noexcept { return segmenter_.mask(); }
@@ -59,6 +65,13 @@ class HeadTracker {
   PoseFilter filter_;
   FaceSegmenter segmenter_;
   float scale_ = 1.0f;  // of the model, from the last accepted measurement
+  ShapeCoeffs shape_;   // likewise
+  // The person's shape: the mean of the shapes fitted by the accepted measurements since the
+  // track started (near-frontal views, HeadPoseParams::max_shape_yaw_deg; the shape does not
+  // change within a session, and one frame determines it poorly). The refinement starts from
+  // it and its prior is centred on it.
+  ShapeCoeffs shape_sum_;
+  int shape_n_ = 0;
 };
 
 // The tracker in front of the Reconstructor (issue 6, point 4; recon::Reconstructor::

@@ -3,10 +3,12 @@
 //
 // Layout, all little-endian, no padding:
 //   magic "FMHM\r\n\x1a\n" (8 bytes; catches text-mode and truncation damage like PNG's)
-//   u32 version (1), u32 N (points), f32 spacing_m
+//   u32 version (2), u32 N (points), f32 spacing_m, u32 K (shape modes, <= kMaxShapeModes)
 //   N x (3 f32 point, 3 f32 normal)   head frame, metres; normals unit
 //   N x u8    region (1 = face, 2 = neck)
+//   K x N x 3 f32   shape modes (FaceModel::modes, metres per standard deviation)
 //   u64       FNV-1a hash of every byte before it
+// Version 1 (no K, no modes: a rigid model) is still read.
 // The reader checks the magic, the version, the limit (N <= kFaceModelMaxPoints) and that the
 // file size equals the size the header implies before anything is allocated, then the hash,
 // then the content (finite values, unit normals, known regions, at least 100 points).
@@ -22,7 +24,7 @@
 
 namespace fm {
 
-inline constexpr std::uint32_t kFaceModelFileVersion = 1;
+inline constexpr std::uint32_t kFaceModelFileVersion = 2;
 inline constexpr std::uint32_t kFaceModelMaxPoints = 1'000'000;
 
 // Errors (one line starting "face model: "): kParse (not a model file, truncated, trailing

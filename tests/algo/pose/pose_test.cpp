@@ -211,7 +211,7 @@ TEST(FaceSegmenter, DropsABoxInFrontOfTheFaceAndTheShoulders) {
       const std::size_t i = static_cast<std::size_t>(v * li.width + u);
       if (tracker.mask()[i] == 0) continue;
       const float z = pyr.depth_m()[i];
-      ASSERT_GT(z, 0.0f);
+      if (z <= 0.0f) continue;  // a dropout inside the silhouette (kept: nothing contradicts the model)
       const Vec3 p = T_head_cam * li.backproject(u, v, z).cast<double>();
       on_box += p.z() > nose.z() + 0.03;
       // The shoulders (off the neck tube, ~6 cm radius, below its base) and the chest.
@@ -222,6 +222,71 @@ TEST(FaceSegmenter, DropsABoxInFrontOfTheFaceAndTheShoulders) {
   EXPECT_EQ(on_box, 0);
   EXPECT_EQ(below_neck, 0);
   EXPECT_GT(face, 4500);
+}
+
+TEST(FaceSegmenter, KeepsDropoutsInsideTheSilhouetteOnlyWhenMeasured) {
+  // A 6 x 6 pixel hole (no depth) in the cheek: inside the silhouette, so part of the face when
+  // the pose was measured in this frame; with keep_dropouts false (a coasting frame) it is not.
+  const Eigen::Isometry3d T = head_pose(10, 0, 0);
+  std::vector<std::uint16_t> raw = render(T, {}, 21);
+  const Vec3 cheek = T * (world().head.landmarks.nose_tip + Vec3(0.035, -0.01, -0.03));
+  const Intrinsics intr{};
+  const int uc = static_cast<int>(std::lround(intr.fx * cheek.x() / cheek.z() + intr.cx));
+  const int vc = static_cast<int>(std::lround(intr.fy * cheek.y() / cheek.z() + intr.cy));
+  for (int v = vc - 3; v < vc + 3; ++v) {
+    for (int u = uc - 3; u < uc + 3; ++u) raw[static_cast<std::size_t>(v * 640 + u)] = kKinectNoData;
+  }
+  recon::FramePyramid pyr(intr, recon::PreprocessParams{});
+  pyr.load_raw(raw);
+  HeadTracker tracker(tracker_config(), world().model);
+  const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+  ASSERT_TRUE(r.measurement.found);
+  ASSERT_TRUE(r.filtered.accepted);
+  auto hole_kept = [&](std::span<const std::uint8_t> mask) {
+    int n = 0;
+    for (int v = vc - 3; v < vc + 3; ++v) {
+      for (int u = uc - 3; u < uc + 3; ++u) n += mask[static_cast<std::size_t>(v * 640 + u)] != 0;
+    }
+    return n;
+  };
+  EXPECT_EQ(hole_kept(tracker.mask()), 36);
+  FaceSegmenter seg(intr, world().model);
+  (void)seg.segment(pyr.depth_m(), r.measurement.T_cam_head, r.measurement.scale, r.measurement.shape, false);
+  EXPECT_EQ(hole_kept(seg.mask()), 0);
+}
+
+TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
+  // The figures (precision >= 0.98, recall >= 0.95 of face + neck against the
+  // simulator's labels) over the first half of a +-40 deg turn in a room (hair cap, chair,
+  // second person, wall): the person's shape (modes), the neck's twist towards the shoulders
+  // and the dropouts inside the silhouette all count here.
+  sim::AcquisitionParams acq;
+  acq.frames = 60;  // the turn's peak at frame 15 (the protocol's speed x 2.5)
+  acq.seed = 3;
+  acq.clutter.hair = acq.clutter.chair = acq.clutter.second_person = true;
+  sim::SessionRenderer renderer(world().head.mesh, world().head.landmarks, acq, sim::KinectParams{});
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  HeadTracker tracker(tracker_config(), world().model);
+  std::vector<std::uint16_t> raw(640 * 480);
+  long long tp = 0, fp = 0, fn = 0;
+  for (int f = 0; f < 16; ++f) {
+    renderer.render(f, raw);
+    pyr.load_raw(raw);
+    const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+    ASSERT_TRUE(r.measurement.found) << f;
+    const std::span<const sim::PixelLabel> labels = renderer.labels();
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      const bool truth = labels[i] == sim::PixelLabel::kFace || labels[i] == sim::PixelLabel::kNeck;
+      const bool m = tracker.mask()[i] != 0;
+      tp += truth && m;
+      fp += !truth && m;
+      fn += truth && !m;
+    }
+  }
+  const double precision = static_cast<double>(tp) / static_cast<double>(tp + fp);
+  const double recall = static_cast<double>(tp) / static_cast<double>(tp + fn);
+  EXPECT_GE(precision, 0.98);
+  EXPECT_GE(recall, 0.95);
 }
 
 TEST(HeadTracker, NoAllocationPerFrame) {
