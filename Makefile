@@ -85,6 +85,7 @@ bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features
 	$(BUILD_DIR)/tests/bench/fm_bench_recon
 	$(BUILD_DIR)/tests/bench/fm_bench_landmarks
+	$(BUILD_DIR)/tests/bench/fm_bench_pose
 
 clean:
 	rm -rf build

@@ -1,4 +1,4 @@
-// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json] [--head-finder pose|roi] [--pose-model F]
+// facemorph reconstruct DIR --out mesh.ply [--profile-json stats.json] [--frames-csv F] [--head-finder pose|roi] [--pose-model F]
 // A recording (fakenect format) -> TSDF fusion with ICP tracking -> oriented points -> screened
 // Poisson -> trimmed to the observed face and neck -> PLY (metres, head frame).
 #include <cstdio>
@@ -15,7 +15,7 @@ namespace fm::tools {
 namespace {
 
 struct ReconstructOptions {
-  std::string dir, out, profile_json;
+  std::string dir, out, profile_json, frames_csv;
   HeadFinderOptions head;
 };
 
@@ -27,9 +27,13 @@ int fail(const std::string& what, int status) {
 int run_reconstruct(const ReconstructOptions& o) {
   auto model = head_finder_model(o.head);
   if (!model) return fail(model.error().message, kExitBadInput);
-  auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr);
+  std::string csv;
+  auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr, o.frames_csv.empty() ? nullptr : &csv);
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
   if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
+  if (!o.frames_csv.empty()) {
+    if (auto s = write_file_atomic(o.frames_csv, csv); !s) return fail(s.error().message, kExitBadInput);
+  }
   std::printf("facemorph reconstruct: %s -> %s\n", run->summary.c_str(), o.out.c_str());
   if (o.profile_json.empty()) return kExitOk;
   if (auto s = write_file_atomic(o.profile_json, run->profile.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);
@@ -44,6 +48,7 @@ void add_reconstruct_command(CLI::App& app, Runner& chosen) {
   sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
   sub->add_option("--out", o->out, "output mesh (PLY, metres, head frame)")->required();
   sub->add_option("--profile-json", o->profile_json, "write frame counts, stage timings and peak memory");
+  sub->add_option("--frames-csv", o->frames_csv, "write per-frame states (head found, trusted, fused, tracking quality, re-seeded)");
   add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_reconstruct(*o); }; });
 }

@@ -308,7 +308,8 @@ nlohmann::ordered_json scan_pose_errors(const std::vector<Eigen::Isometry3d>& tr
 
 }  // namespace
 
-Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model) {
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model,
+                                                std::string* frames_csv) {
   const auto t_start = Clock::now();
   auto src = ReplaySource::open(dir);
   if (!src) return std::move(src).error();
@@ -317,6 +318,9 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   StageTimer timer((*src)->num_frames());
   const bool tracker_used = pose_model != nullptr;
   int total = 0, fused = 0, lost = 0, no_head = 0, world_frame = -1;
+  std::vector<int> lost_runs;  // lengths of the runs of consecutive lost frames
+  int lost_run = 0, unfused_run = 0, longest_unfused_run = 0;
+  if (frames_csv != nullptr) *frames_csv = "frame,head_found,trusted,fused,quality,reseeded,mask_pixels\n";
   std::vector<Vec3> points, normals;
   std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
   Vec3 pivot_world = Vec3::Zero();
@@ -351,7 +355,26 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
       const recon::FrameResult r = tracker ? g.recon : rec.process_frame(raw, &timer);
       fused += r.fused;
       no_head += !r.head_found;
-      lost += r.head_found && r.quality == recon::TrackQuality::kLost;
+      const bool is_lost = r.head_found && r.quality == recon::TrackQuality::kLost;
+      lost += is_lost;
+      if (is_lost) {
+        ++lost_run;
+      } else if (lost_run > 0) {
+        lost_runs.push_back(lost_run);
+        lost_run = 0;
+      }
+      if (fused > 0 && !r.fused) {
+        longest_unfused_run = std::max(longest_unfused_run, ++unfused_run);
+      } else {
+        unfused_run = 0;
+      }
+      if (frames_csv != nullptr) {
+        char line[96];
+        const bool trusted = tracker ? g.track.filtered.trusted : r.head_found;
+        std::snprintf(line, sizeof line, "%d,%d,%d,%d,%s,%d,%d\n", total - 1, r.head_found ? 1 : 0, trusted ? 1 : 0, r.fused ? 1 : 0,
+                      r.head_found ? recon::track_quality_name(r.quality) : "none", r.reseeded ? 1 : 0, r.roi_pixels);
+        *frames_csv += line;
+      }
       if (!was_initialized && rec.initialized()) {
         world_frame = total - 1;
         const pose::Pose& T = g.track.filtered.accepted ? g.track.measurement.T_cam_head : g.track.filtered.T_cam_head;
@@ -360,6 +383,7 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
       if (r.head_found && r.quality != recon::TrackQuality::kLost) estimates.emplace_back(total - 1, r.T_world_cam.cast<double>());
     }
     timer.finish();
+    if (lost_run > 0) lost_runs.push_back(lost_run);
     if (fused == 0) {
       return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(total) + " frames");
     }
@@ -389,6 +413,9 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   j["frames_total"] = total;
   j["frames_fused"] = fused;
   j["frames_lost"] = lost;
+  j["lost_runs"] = lost_runs;
+  j["longest_lost_run"] = lost_runs.empty() ? 0 : *std::max_element(lost_runs.begin(), lost_runs.end());
+  j["longest_unfused_run"] = longest_unfused_run;
   j["frames_without_head"] = no_head;
   const std::array<std::pair<const char*, recon::Stage>, 4> stages{
       {{"preprocess", recon::Stage::kPreprocess}, {"track", recon::Stage::kTrack},

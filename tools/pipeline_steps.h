@@ -44,8 +44,13 @@ struct ReconstructionRun {
 // Replays `dir` through the reconstruction. Errors: the recording's own (kParse, kNotFound, ...),
 // kNumerical when nothing usable was fused or the mesh cannot be made clean.
 // pose_model (optional): use the head pose + segmentation stage (algo/pose HeadTrackerStage)
-// with this generic face instead of the head-ROI stand-in.
-Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model = nullptr);
+// with this generic face instead of the head-ROI stand-in. frames_csv (optional): filled with
+// one line per frame (head found, trusted, fused, tracking quality, re-seeded, mask pixels).
+// The profile's lost_runs / longest_lost_run: the runs of consecutive frames with a head whose
+// tracking was lost (the recovery); longest_unfused_run: the longest run of frames not fused
+// after the first fused one (lost, or not trusted: a hand over the face).
+Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model = nullptr,
+                                                std::string* frames_csv = nullptr);
 
 // Ground-truth head poses of a simulated recording (groundtruth/poses.csv, T_cam_head per
 // frame), or an empty vector when the recording has none. A present but malformed file is an error.

@@ -5,14 +5,21 @@
 source "$(dirname "$0")/cli_lib.sh" "$@"
 
 check simulate 0 simulate --out "$work/rec" --frames 24 --yaw-deg 15 --subject-seed 2 --seed 5
-check reconstruct 0 reconstruct "$work/rec" --out "$work/mesh.ply" --profile-json "$work/prof.json"
+check reconstruct 0 reconstruct "$work/rec" --out "$work/mesh.ply" --profile-json "$work/prof.json" --frames-csv "$work/frames.csv"
 grep -q "(clean)" "$work/out" && ok "mesh is clean" || bad "mesh not clean: $(cat "$work/out")"
 check reconstruct-roi 0 reconstruct "$work/rec" --head-finder roi --out "$work/mesh_roi.ply"
 grep -q "(clean)" "$work/out" && ok "roi mesh is clean" || bad "roi mesh not clean: $(cat "$work/out")"
 check bad-head-finder 2 reconstruct "$work/rec" --head-finder nose --out "$work/x.ply"
-for key in frames_total frames_fused frames_lost preprocess track integrate raycast median_ms p95_ms poisson_ms total_s peak_rss_mb; do
+for key in frames_total frames_fused frames_lost lost_runs longest_lost_run longest_unfused_run preprocess track integrate raycast median_ms p95_ms poisson_ms total_s peak_rss_mb; do
   grep -q "\"$key\"" "$work/prof.json" && ok "profile has $key" || bad "profile lacks $key"
 done
+# One line per frame plus the header; the fused count matches the profile's.
+lines=$(wc -l <"$work/frames.csv")
+[ "$lines" -eq 25 ] && ok "frames csv: 24 frames" || bad "frames csv has $lines lines"
+head -1 "$work/frames.csv" | grep -q '^frame,head_found,trusted,fused,quality,reseeded,mask_pixels$' && ok "frames csv header" || bad "frames csv header: $(head -1 "$work/frames.csv")"
+pf=$(grep -o '"frames_fused": [0-9]*' "$work/prof.json" | grep -o '[0-9]*$')
+cf=$(awk -F, 'NR > 1 && $4 == 1' "$work/frames.csv" | wc -l)
+[ -n "$pf" ] && [ "$pf" -eq "$cf" ] && ok "frames csv fused = profile ($cf)" || bad "fused: profile $pf, csv $cf"
 check compare 0 compare --mesh "$work/mesh.ply" --reference "$work/rec/groundtruth/head.ply" \
   --landmarks "$work/rec/groundtruth/landmarks.json" --radius-factor 1.2 --json
 grep -q '"completeness"' "$work/out" && ok "compare json" || bad "compare json"

@@ -20,9 +20,10 @@ mkdir -p "$work"
 # yaw..centre: the pose estimator + Kalman filter (facemorph pose, filtered, trusted frames);
 # s_yaw..s_cen: the pose during the scan (reconstruct --head-finder pose: the first pose carried by the
 # reconstruction's tracking, profile key scan_pose); medians in degrees and mm. rec_m: recall over
-# the face/neck pixels where the sensor measured a depth.
-printf '%-4s %6s %6s %6s %7s %7s %6s %6s %6s %6s %6s %6s %6s %6s %7s %7s %7s %6s %6s\n' S yaw pitch roll centre found empty \
-  prec recall rec_m s_yaw s_pit s_roll s_cen fused mean_mm p95_mm compl lost pose_ms
+# the face/neck pixels where the sensor measured a depth. lost: frames whose tracking was lost;
+# lrun: the longest run of them (the recovery, in frames).
+printf '%-4s %6s %6s %6s %7s %7s %6s %6s %6s %6s %6s %6s %6s %6s %7s %7s %7s %6s %4s %4s %6s\n' S yaw pitch roll centre found empty \
+  prec recall rec_m s_yaw s_pit s_roll s_cen fused mean_mm p95_mm compl lost lrun pose_ms
 for s in "${subjects[@]}"; do
   sex=f; [ $((s % 2)) -eq 0 ] && sex=m
   rec="$work/s$s"
@@ -46,7 +47,7 @@ print(f"{s:<4} {e['yaw_deg']['median']:6.2f} {e['pitch_deg']['median']:6.2f} {e[
       f"{seg.get('precision', float('nan')):6.3f} {seg.get('recall', float('nan')):6.3f} {seg.get('recall_measured', float('nan')):6.3f} "
       f"{r['scan_pose']['yaw_deg']['median']:6.2f} {r['scan_pose']['pitch_deg']['median']:6.2f} "
       f"{r['scan_pose']['roll_deg']['median']:6.2f} {r['scan_pose']['centre_mm']['median']:6.2f} "
-      f"{r['frames_fused']:7} {c['mean_mm']:7.3f} {c['p95_mm']:7.3f} {c['completeness']:6.3f} {r['frames_lost']:4} "
+      f"{r['frames_fused']:7} {c['mean_mm']:7.3f} {c['p95_mm']:7.3f} {c['completeness']:6.3f} {r['frames_lost']:4} {r['longest_lost_run']:4} "
       f"{p['timing_ms']['pose_kalman_segmentation']['median']:6.2f}")
 PY
 done
