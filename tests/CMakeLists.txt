@@ -105,5 +105,5 @@ target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SO
 
 fm_add_test(fm_test_pose
   SOURCES algo/pose/pose_test.cpp
-  LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo COST 40)
+  LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo COST 65)
 target_compile_definitions(fm_test_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")

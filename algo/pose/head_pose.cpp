@@ -68,17 +68,18 @@ Vec3f HeadPoseEstimator::shaped(std::size_t i, const ShapeCoeffs& c) const noexc
 
 HeadPose HeadPoseEstimator::fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
                                 float scale, const ShapeCoeffs& shape, int iterations, bool shrink,
-                                bool with_shape) const noexcept {
+                                bool with_shape, const SensorDepth* sensor) const noexcept {
   const bool fit_shape = with_shape && p_.estimate_shape && num_modes_ > 0 &&
                          std::fabs(pose_angles(initial.linear()).yaw) <= p_.max_shape_yaw_deg * kDegToRad;
   // The rigid fit solves 7 unknowns, not 7 + kMaxShapeModes (x 6 the cost per point).
-  return fit_shape ? fit_impl<kMaxShapeModes>(map, li, initial, scale, shape, iterations, shrink)
-                   : fit_impl<0>(map, li, initial, scale, shape, iterations, shrink);
+  return fit_shape ? fit_impl<kMaxShapeModes>(map, li, initial, scale, shape, iterations, shrink, sensor)
+                   : fit_impl<0>(map, li, initial, scale, shape, iterations, shrink, sensor);
 }
 
 template <int K>
 HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                     float scale, const ShapeCoeffs& shape, int iterations, bool shrink) const noexcept {
+                                     float scale, const ShapeCoeffs& shape, int iterations, bool shrink,
+                                     const SensorDepth* sensor) const noexcept {
   // Unknowns: rotation (3), translation (3), log scale, then K shape coefficients; fixed size
   // (no allocation), the unused ones pinned.
   constexpr int kN = 7 + K;
@@ -164,7 +165,7 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
   out.scale = s;
   out.shape = sh;
   out.shape_fitted = fit_shape;
-  int facing = 0, visible = 0, inliers = 0, free_space = 0;
+  int facing = 0, visible = 0, inliers = 0, free_space = 0, occluded = 0;
   double sse = 0;
   for (std::size_t i = 0; i < np; ++i) {
     const Vec3f p_cam = T.linear() * (s * model_point(i)) + T.translation();
@@ -179,6 +180,18 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
       const Vec3f& q = map.vertices[map.index(pu, pv)];
       if (recon::is_valid(q) && q.z() > p_cam.z() + p_.free_space_m) ++free_space;
     }
+    if (sensor != nullptr) {
+      const recon::LevelIntrinsics& l0 = sensor->li;
+      const int su = static_cast<int>(std::lround(l0.fx * p_cam.x() / p_cam.z() + l0.cx));
+      const int sv = static_cast<int>(std::lround(l0.fy * p_cam.y() / p_cam.z() + l0.cy));
+      if (su >= 0 && sv >= 0 && su < l0.width && sv < l0.height) {
+        const float d = sensor->depth_m[static_cast<std::size_t>(sv) * static_cast<std::size_t>(l0.width) + static_cast<std::size_t>(su)];
+        if (d > 0.0f && d < p_cam.z() - p_.occluder_m) {
+          ++occluded;
+          continue;
+        }
+      }
+    }
     const Association a = associate(map, li, p_cam, n_cam, cos_max);
     if (!a.ok || (a.p_cam - a.q).norm() > p_.score_dist_m) continue;
     const float r = a.nq.dot(a.p_cam - a.q);
@@ -186,17 +199,20 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
     ++inliers;
   }
   out.inliers = inliers;
-  out.inlier_share = visible > 0 ? static_cast<float>(inliers) / static_cast<float>(visible) : 0.0f;
+  out.occluded_share = visible > 0 ? static_cast<float>(occluded) / static_cast<float>(visible) : 0.0f;
+  const int unhidden = visible - occluded;
+  out.inlier_share = unhidden > 0 ? static_cast<float>(inliers) / static_cast<float>(unhidden) : 0.0f;
   out.rms_m = inliers > 0 ? static_cast<float>(std::sqrt(sse / inliers)) : 0.0f;
   out.free_space_share = visible > 0 ? static_cast<float>(free_space) / static_cast<float>(visible) : 1.0f;
   out.found = inliers >= p_.min_inliers && out.inlier_share >= p_.min_inlier_share && out.rms_m <= p_.max_rms_m &&
+              out.occluded_share <= p_.max_occluded_share &&
               out.free_space_share <= p_.max_free_space_share &&
               static_cast<float>(visible) >= p_.min_in_image_share * static_cast<float>(facing);
   return out;
 }
 
 HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li,
-                                     const Vec3f& head_centre_cam) const noexcept {
+                                     const Vec3f& head_centre_cam, const SensorDepth* sensor) const noexcept {
   HeadPose best;
   float best_score = -1.0f;
   for (std::size_t h = 0; h < p_.yaw_hypotheses_deg.size(); ++h) {
@@ -205,7 +221,7 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
     Pose T0 = Pose::Identity();
     T0.linear() = rotation_from_angles(a);
     T0.translation() = head_centre_cam;
-    HeadPose r = fit(map, li, T0, 1.0f, ShapeCoeffs{}, p_.iterations, true, false);
+    HeadPose r = fit(map, li, T0, 1.0f, ShapeCoeffs{}, p_.iterations, true, false, sensor);
     r.hypothesis = static_cast<int>(h);
     // Score: inliers weighted by their share (many points, well explained) -- a wrong yaw can
     // explain a few points tightly, the right one explains most of the visible face.
@@ -219,15 +235,16 @@ HeadPose HeadPoseEstimator::estimate(const recon::PointNormalMap& map, const rec
   if (num_modes_ > 0 && p_.estimate_shape && best.inliers > 0 &&
       std::fabs(pose_angles(best.T_cam_head.linear()).yaw) <= p_.max_shape_yaw_deg * kDegToRad) {
     const int h = best.hypothesis;
-    best = fit(map, li, best.T_cam_head, best.scale, ShapeCoeffs{}, p_.refine_iterations, false, true);
+    best = fit(map, li, best.T_cam_head, best.scale, ShapeCoeffs{}, p_.refine_iterations, false, true, sensor);
     best.hypothesis = h;
   }
   return best;
 }
 
 HeadPose HeadPoseEstimator::refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                                   float scale, int iterations, const ShapeCoeffs& shape, bool fit_shape) const noexcept {
-  return fit(map, li, initial, scale, shape, iterations < 0 ? p_.refine_iterations : iterations, false, fit_shape);
+                                   float scale, int iterations, const ShapeCoeffs& shape, bool fit_shape,
+                                   const SensorDepth* sensor) const noexcept {
+  return fit(map, li, initial, scale, shape, iterations < 0 ? p_.refine_iterations : iterations, false, fit_shape, sensor);
 }
 
 }  // namespace fm::pose

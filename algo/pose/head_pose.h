@@ -13,6 +13,7 @@
 #pragma once
 
 #include <array>
+#include <span>
 #include <vector>
 
 #include "algo/pose/face_model.h"
@@ -62,12 +63,25 @@ struct HeadPoseParams {
   // model has its nose there. Occluders in front (a hand) do not count.
   float free_space_m = 0.012f;
   float max_free_space_share = 0.10f;
+  // Occlusion (with the sensor's uncropped depth, SensorDepth): a visible model point whose
+  // pixel sees a surface more than occluder_m in FRONT of it is hidden (a hand: the crop
+  // around the head removes it from the map, not from the sensor's depth). The inlier share is
+  // taken over the points not hidden; at most max_occluded_share of them may be hidden.
+  float occluder_m = 0.030f;
+  float max_occluded_share = 0.8f;
   // found iff inlier share >= min_inlier_share, rms <= max_rms_m, inliers >= min_inliers and
   // free-space share <= max_free_space_share.
   float min_inlier_share = 0.55f;
   float max_rms_m = 0.0025f;        // measured: ~1.3 mm on faces, ~4 mm on a wall
   float min_in_image_share = 0.8f;  // model points facing the camera that project into the image
   int min_inliers = 150;
+};
+
+// The sensor's depth before the crop around the head (FramePyramid::converted_m(), level 0),
+// for the occlusion test.
+struct SensorDepth {
+  std::span<const float> depth_m;
+  recon::LevelIntrinsics li;
 };
 
 struct HeadPose {
@@ -77,7 +91,8 @@ struct HeadPose {
   ShapeCoeffs shape;         // of the model's modes (p_model = FaceModel::shaped_point)
   bool shape_fitted = false; // shape estimated in this fit (else the one given)
   float rms_m = 0;           // point-to-plane, inliers
-  float inlier_share = 0;    // inliers / model points facing the camera inside the image
+  float inlier_share = 0;    // inliers / model points facing the camera inside the image, not hidden
+  float occluded_share = 0;  // visible model points hidden behind an occluder (SensorDepth given)
   int inliers = 0;
   float free_space_share = 0;  // visible model points in front of the observed surface
   int hypothesis = -1;       // index in yaw_hypotheses_deg; -1 = refined from a prior
@@ -89,24 +104,26 @@ class HeadPoseEstimator {
 
   // No prior: hypotheses facing the camera (frontal_rotation() turned by each yaw) centred at
   // head_centre_cam (metres, camera frame). map/li: one pyramid level (level 1 is plenty).
+  // sensor (optional): the uncropped depth, for the occlusion test.
   HeadPose estimate(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li,
-                    const Vec3f& head_centre_cam) const noexcept;
+                    const Vec3f& head_centre_cam, const SensorDepth* sensor = nullptr) const noexcept;
   // From a prior pose (and scale, and shape: the start and the centre of the shape prior),
   // `iterations` ICP steps (refine_iterations if < 0).
   // fit_shape false: the shape stays the one given.
   HeadPose refine(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
                   float scale = 1.0f, int iterations = -1, const ShapeCoeffs& shape = {},
-                  bool fit_shape = true) const noexcept;
+                  bool fit_shape = true, const SensorDepth* sensor = nullptr) const noexcept;
 
   const HeadPoseParams& params() const noexcept { return p_; }
   int num_modes() const noexcept { return num_modes_; }  // estimated (0: rigid)
 
  private:
   HeadPose fit(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-               float scale, const ShapeCoeffs& shape, int iterations, bool shrink, bool with_shape) const noexcept;
+               float scale, const ShapeCoeffs& shape, int iterations, bool shrink, bool with_shape,
+               const SensorDepth* sensor) const noexcept;
   template <int K>  // K: shape coefficients estimated (0: rigid + scale)
   HeadPose fit_impl(const recon::PointNormalMap& map, const recon::LevelIntrinsics& li, const Pose& initial,
-                    float scale, const ShapeCoeffs& shape, int iterations, bool shrink) const noexcept;
+                    float scale, const ShapeCoeffs& shape, int iterations, bool shrink, const SensorDepth* sensor) const noexcept;
   Vec3f shaped(std::size_t i, const ShapeCoeffs& c) const noexcept;
 
   HeadPoseParams p_;

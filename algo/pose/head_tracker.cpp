@@ -17,15 +17,16 @@ HeadTrackResult HeadTracker::process(recon::FramePyramid& frame, float dt_s) noe
     frame.build_levels();
     const recon::PointNormalMap& map = frame.map(cfg_.pose_level);
     const recon::LevelIntrinsics& li = frame.intrinsics(cfg_.pose_level);
+    const SensorDepth sensor{frame.converted_m(), frame.intrinsics(0)};
     if (tracking) {
       ShapeCoeffs mean_shape;
       if (shape_n_ > 0) {
         for (std::size_t k = 0; k < mean_shape.b.size(); ++k) mean_shape.b[k] = shape_sum_.b[k] / static_cast<float>(shape_n_);
       }
-      out.measurement = estimator_.refine(map, li, prior, scale_, -1, mean_shape, shape_n_ < cfg_.shape_frames);
-      if (!out.measurement.found) out.measurement = estimator_.estimate(map, li, centre);
+      out.measurement = estimator_.refine(map, li, prior, scale_, -1, mean_shape, shape_n_ < cfg_.shape_frames, &sensor);
+      if (!out.measurement.found) out.measurement = estimator_.estimate(map, li, centre, &sensor);
     } else {
-      out.measurement = estimator_.estimate(map, li, centre);
+      out.measurement = estimator_.estimate(map, li, centre, &sensor);
     }
   }
   out.filtered = filter_.step(out.measurement.found ? &out.measurement.T_cam_head : nullptr, dt_s);

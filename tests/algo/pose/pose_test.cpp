@@ -107,6 +107,30 @@ TEST(HeadPose, RecoveredWithoutPriorOnRenderedFrames) {
   }
 }
 
+TEST(HeadPose, MeasuredWithHalfTheFaceBehindAHand) {
+  // While tracking (a clean frame first), a 16 x 8 cm quad 20 cm in front of the face
+  // (outside the crop around the head) hides its lower half: the hidden model points leave the
+  // inlier share's denominator (the sensor's uncropped depth shows the occluder), so the upper
+  // half is enough for a measurement.
+  const Eigen::Isometry3d T = head_pose(1, 0, 0);
+  const Vec3 nose = world().head.landmarks.nose_tip;
+  const double zq = nose.z() + 0.20, y0 = world().head.landmarks.chin.y() - 0.01, y1 = nose.y() + 0.005;
+  const std::vector<Vec3> quad{T * Vec3(-0.08, y0, zq), T * Vec3(0.08, y0, zq), T * Vec3(0.08, y1, zq), T * Vec3(-0.08, y1, zq)};
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  HeadTracker tracker(tracker_config(), world().model);
+  pyr.load_raw(render(head_pose(0, 0, 0), {}, 30));
+  ASSERT_TRUE(tracker.process(pyr, 1.0f / 30.0f).measurement.found);
+  pyr.load_raw(render(T, quad, 31));
+  const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+  ASSERT_TRUE(r.measurement.found) << "share " << r.measurement.inlier_share << " hidden " << r.measurement.occluded_share;
+  EXPECT_GT(r.measurement.occluded_share, 0.2f);
+  const PoseAngles a = pose_angles(r.measurement.T_cam_head.linear());
+  const PoseAngles t = pose_angles(T.linear().cast<float>());
+  EXPECT_LT(std::fabs(angle_difference(a.yaw, t.yaw)) / kDeg, 4.0);
+  EXPECT_LT(std::fabs(angle_difference(a.roll, t.roll)) / kDeg, 4.0);
+  EXPECT_LT((r.measurement.T_cam_head.translation().cast<double>() - T.translation()).norm(), 0.015);
+}
+
 TEST(HeadPose, NothingFoundInAnEmptyFrame) {
   recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
   std::vector<std::uint16_t> raw(640 * 480, static_cast<std::uint16_t>(std::lround(kinect_metres_to_raw(1.4))));
