@@ -29,11 +29,12 @@ int run_reconstruct(const ReconstructOptions& o) {
   if (!model) return fail(model.error().message, kExitBadInput);
   std::string csv;
   auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr, o.frames_csv.empty() ? nullptr : &csv);
-  if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
-  if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
-  if (!o.frames_csv.empty()) {
+  // The per-frame states also when the mesh fails (they tell why); none if the recording did not open.
+  if (!o.frames_csv.empty() && !csv.empty()) {
     if (auto s = write_file_atomic(o.frames_csv, csv); !s) return fail(s.error().message, kExitBadInput);
   }
+  if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
+  if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
   std::printf("facemorph reconstruct: %s -> %s\n", run->summary.c_str(), o.out.c_str());
   if (o.profile_json.empty()) return kExitOk;
   if (auto s = write_file_atomic(o.profile_json, run->profile.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);

@@ -66,7 +66,10 @@ GuidedFrame process_guided(recon::Reconstructor& rec, HeadTracker& tracker, std:
   const bool measured = out.track.filtered.accepted;
   guide.T_cam_head = measured ? out.track.measurement.T_cam_head : out.track.filtered.T_cam_head;
   guide.centre_cam = guide.T_cam_head.translation();
-  guide.trusted = out.track.filtered.trusted;
+  // Not fused: a frame whose measured face is partly hidden (a hand passing: its edge and the
+  // smaller visible face make a poor frame to fuse; measured: a hole in one mesh of five).
+  const bool hidden = measured && out.track.measurement.occluded_share > tracker.config().max_fused_occluded_share;
+  guide.trusted = out.track.filtered.trusted && !hidden;
   guide.has_pose = measured;
   out.recon = rec.process_prepared(guide, observer);
   out.recon.roi_pixels = out.track.segment.pixels;

@@ -30,6 +30,8 @@ struct HeadTrackerConfig {
   // The person's shape is final after this many fitted frames of a track (then the pose fits
   // are rigid + scale: ~1/6 of the cost per point).
   int shape_frames = 30;
+  // process_guided: a frame whose measurement has more of the face hidden than this is not fused.
+  float max_fused_occluded_share = 0.25f;
   float crop_radius_m = 0.20f;   // frame kept around the head candidate
 };
 
