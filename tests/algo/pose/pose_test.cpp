@@ -131,6 +131,30 @@ TEST(HeadPose, MeasuredWithHalfTheFaceBehindAHand) {
   EXPECT_LT((r.measurement.T_cam_head.translation().cast<double>() - T.translation()).norm(), 0.015);
 }
 
+TEST(ProcessGuided, DoesNotFuseAHalfHiddenFace) {
+  // The same hand: measured (the filter stays on track) but more than
+  // max_fused_occluded_share of the face hidden, so the frame is not fused; the next clean
+  // frame is.
+  const Vec3 nose = world().head.landmarks.nose_tip;
+  const double zq = nose.z() + 0.20, y0 = world().head.landmarks.chin.y() - 0.01, y1 = nose.y() + 0.005;
+  recon::ReconstructorConfig cfg;
+  cfg.volume.resolution = 110;
+  cfg.volume.voxel_size_m = 0.003f;
+  cfg.volume.truncation_m = 0.012f;
+  recon::Reconstructor rec(cfg);
+  HeadTracker tracker(tracker_config(), world().model);
+  int fused_clean = 0;
+  for (int f = 0; f < 4; ++f) fused_clean += process_guided(rec, tracker, render(head_pose(0.5 * f, 0, 0), {}, 40 + static_cast<std::uint64_t>(f)), 1.0f / 30.0f).recon.fused;
+  EXPECT_EQ(fused_clean, 2);  // trusted from the 3rd measurement
+  const Eigen::Isometry3d T = head_pose(2, 0, 0);
+  const std::vector<Vec3> quad{T * Vec3(-0.08, y0, zq), T * Vec3(0.08, y0, zq), T * Vec3(0.08, y1, zq), T * Vec3(-0.08, y1, zq)};
+  const GuidedFrame hidden = process_guided(rec, tracker, render(T, quad, 50), 1.0f / 30.0f);
+  EXPECT_TRUE(hidden.track.measurement.found);
+  EXPECT_GT(hidden.track.measurement.occluded_share, tracker.config().max_fused_occluded_share);
+  EXPECT_FALSE(hidden.recon.fused);
+  EXPECT_TRUE(process_guided(rec, tracker, render(head_pose(2.5, 0, 0), {}, 51), 1.0f / 30.0f).recon.fused);
+}
+
 TEST(HeadPose, NothingFoundInAnEmptyFrame) {
   recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
   std::vector<std::uint16_t> raw(640 * 480, static_cast<std::uint16_t>(std::lround(kinect_metres_to_raw(1.4))));
