@@ -23,10 +23,7 @@ check pose-with-model 0 pose "$work/rec" --model "$work/m.fmhm" --frames-csv "$w
 head -c 200 "$work/m.fmhm" >"$work/trunc.fmhm"
 check truncated-model 2 pose "$work/rec" --model "$work/trunc.fmhm"
 
-# The Reconstructor driven by the pose stage.
-check reconstruct-pose 0 reconstruct "$work/rec" --head-finder pose --out "$work/mesh.ply" --profile-json "$work/rprof.json"
-grep -q "(clean)" "$work/out" && ok "pose-driven mesh is clean" || bad "pose-driven mesh: $(cat "$work/out")"
-has_keys "$work/rprof.json" head scan_pose yaw_deg pitch_deg roll_deg centre_mm trajectory
+# The Reconstructor driven by the pose stage: cli_reconstruct_test.sh (the default head finder).
 check reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose-model "$work/trunc.fmhm" --out "$work/x.ply"
 
 # Bad input.

@@ -7,6 +7,7 @@ source "$(dirname "$0")/cli_lib.sh" "$@"
 check simulate 0 simulate --out "$work/rec" --frames 24 --yaw-deg 15 --subject-seed 2 --seed 5
 check reconstruct 0 reconstruct "$work/rec" --out "$work/mesh.ply" --profile-json "$work/prof.json" --frames-csv "$work/frames.csv"
 grep -q "(clean)" "$work/out" && ok "mesh is clean" || bad "mesh not clean: $(cat "$work/out")"
+has_keys "$work/prof.json" head scan_pose yaw_deg pitch_deg roll_deg centre_mm trajectory  # the pose head finder's
 check reconstruct-roi 0 reconstruct "$work/rec" --head-finder roi --out "$work/mesh_roi.ply"
 grep -q "(clean)" "$work/out" && ok "roi mesh is clean" || bad "roi mesh not clean: $(cat "$work/out")"
 check bad-head-finder 2 reconstruct "$work/rec" --head-finder nose --out "$work/x.ply"
