@@ -107,3 +107,8 @@ fm_add_test(fm_test_pose
   SOURCES algo/pose/pose_test.cpp
   LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo COST 65)
 target_compile_definitions(fm_test_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+
+fm_add_test(fm_test_scan
+  SOURCES scan/scan_session_test.cpp
+  LIBS fm_scan fm_storage_files fm_sim fm_algo_surface LABELS scan COST 40)
+target_compile_definitions(fm_test_scan PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")

@@ -12,14 +12,15 @@
 #include <vector>
 
 #include "algo/features/face_measurements.h"
-#include "algo/ssm/fit_shape_model.h"
 #include "algo/surface/compare_surfaces.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
 #include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "scan/scan_json.h"
+#include "scan/scan_trust.h"
 #include "tools/measurement_report.h"
 #include "tools/pipeline_steps.h"
 
@@ -68,7 +69,7 @@ int run_demo(const DemoOptions& o) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) return fail("cannot create " + out.string() + ": " + ec.message(), kExitBadInput);
-  auto model = load_shape_model(o.model);  // before the long part: fail fast
+  auto model = scan::load_shape_model(o.model);  // before the long part: fail fast
   if (!model) return fail(model.error().message, kExitBadInput);
   HeadChoice choice;
   choice.subject_seed = 1;
@@ -85,24 +86,25 @@ int run_demo(const DemoOptions& o) {
   if (!frames) return fail(frames.error().message, kExitInternal);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);
-  auto run = reconstruct_recording(out / "recording", *face ? &**face : nullptr);
+  auto run = reconstruct_recording(out / "recording", *face ? &**face : nullptr, nullptr, &model->model);
   if (!run) return fail(run.error().message, kExitInternal);
-  if (auto s = write_ply(out / "reconstruction.ply", run->mesh); !s) return fail(s.error().message, kExitBadInput);
+  if (auto s = write_ply(out / "reconstruction.ply", run->mesh()); !s) return fail(s.error().message, kExitBadInput);
   const double d_eye = (head->landmarks.left_eye - head->landmarks.right_eye).norm();
-  auto cmp = compare_surfaces(run->mesh, head->mesh, head->landmarks.nose_tip, 1.7 * d_eye);
+  auto cmp = compare_surfaces(run->mesh(), head->mesh, head->landmarks.nose_tip, 1.7 * d_eye);
   if (!cmp) return fail(cmp.error().message, kExitInternal);
-  MeasurementParams p;
+  const MeasurementParams& p = run->session->config().measure;
   FaceMeasurer true_measurer(head->mesh);
   auto truth = true_measurer.measure(head->landmarks, p);
   if (!truth) return fail("true head: " + truth.error().message, kExitInternal);
-  auto fit = ssm::fit_shape_model(model->model, run->mesh);
-  if (!fit) return fail("landmarks: " + fit.error().message, kExitNotMeasurable);
-  const std::vector<std::string> doubts = fit_doubts(*fit);
-  if (!doubts.empty()) {
+  // The scan exactly as `facemorph scan` and the daemon take it (fit, trust rule, measurements).
+  const scan::ScanVerdict v = run->session->label_and_measure();
+  if (!v.trusted) {
     std::string why;
-    for (const std::string& d : doubts) why += (why.empty() ? "" : "; ") + d;
-    return fail("the automatic landmarks cannot be trusted: " + why, kExitNotMeasurable);
+    for (const std::string& d : v.reasons) why += (why.empty() ? "" : "; ") + d;
+    return fail("the scan cannot be trusted: " + why, kExitNotMeasurable);
   }
+  const ssm::ShapeFit* fit = &*v.fit;
+  const FaceMeasurements* measured = &*v.measurements;
   if (auto s = write_landmarks_json(out / "reconstruction_landmarks.json", fit->on_target); !s) {
     return fail(s.error().message, kExitBadInput);
   }
@@ -112,9 +114,6 @@ int run_demo(const DemoOptions& o) {
        {"right_eye", (fit->on_target.right_eye - true_in_scan.right_eye).norm() * 1e3},
        {"nose_tip", (fit->on_target.nose_tip - true_in_scan.nose_tip).norm() * 1e3},
        {"chin", (fit->on_target.chin - true_in_scan.chin).norm() * 1e3}}};
-  FaceMeasurer recon_measurer(run->mesh);
-  auto measured = recon_measurer.measure(fit->on_target, p);
-  if (!measured) return fail("reconstruction: " + measured.error().message, exit_status_for(measured.error()));
   if (o.json) {
     nlohmann::ordered_json j;
     j["head"] = head->description;
@@ -122,7 +121,7 @@ int run_demo(const DemoOptions& o) {
     j["accuracy"] = {{"mean_mm", cmp->distance.mean * 1e3}, {"p95_mm", cmp->distance.p95 * 1e3},
                      {"completeness", cmp->completeness}};
     j["landmarks_source"] = "automatic (face shape model fit)";
-    j["landmark_fit"] = fit_to_json(*fit);
+    j["landmark_fit"] = scan::fit_to_json(*fit);
     for (const auto& [name, mm] : lm_err) j["landmark_error_mm"][name] = mm;
     j["true_head"] = measurements_to_json(*truth, p);
     j["reconstructed"] = measurements_to_json(*measured, p);

@@ -26,7 +26,9 @@
 #include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "scan/scan_json.h"
+#include "scan/scan_trust.h"
 #include "tools/pipeline_steps.h"
 
 namespace fm::tools {
@@ -89,12 +91,12 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, con
   auto run = reconstruct_recording(dir, face);
   if (!run) return std::move(run).error();
   const auto t_fit = Clock::now();
-  auto fit = ssm::fit_shape_model(model, run->mesh);
+  auto fit = ssm::fit_shape_model(model, run->mesh());
   const double fit_ms = ms_since(t_fit);
   if (!fit) return std::move(fit).error();
   const FaceLandmarks& truth = head->landmarks;
   const double d_true = (truth.left_eye - truth.right_eye).norm();
-  auto cmp = compare_surfaces(run->mesh, head->mesh, truth.nose_tip, 1.7 * d_true);
+  auto cmp = compare_surfaces(run->mesh(), head->mesh, truth.nose_tip, 1.7 * d_true);
   if (!cmp) return std::move(cmp).error();
   auto to_true = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a * x + cmp->t_ref_a; };
   const FaceLandmarks& a = fit->on_target;
@@ -110,7 +112,7 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, con
   auto mt = true_m.measure(truth, p);
   if (!mt) return make_error(mt.error().code, "true head: " + mt.error().message);
   const auto t_measure = Clock::now();
-  FaceMeasurer scan_m(run->mesh);
+  FaceMeasurer scan_m(run->mesh());
   auto ms = scan_m.measure(a, p);
   const double measure_ms = ms_since(t_measure);
   r.after_ms = run->profile["poisson_ms"].get<double>() + run->profile["trim_ms"].get<double>() + fit_ms + measure_ms;
@@ -123,7 +125,7 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, con
   auto mc = scan_m.measure({back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)}, p);
   r.measured_true_lm = mc.ok();
   if (mc) r.scan_true_lm = normalised(*mc);
-  const auto doubts = fit_doubts(*fit);
+  const auto doubts = scan::fit_doubts(*fit);
   char buf[1024];
   int n = std::snprintf(buf, sizeof buf, "%u,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.5f,%.1f,%.1f,%.3f,%.3f,%d",
                         c.subject_seed, c.sex.c_str(), c.fat, c.size, r.err_mm[0], r.err_mm[1], r.err_mm[2], r.err_mm[3],
@@ -139,7 +141,7 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, con
 }
 
 int run_study(const StudyOptions& o) {
-  auto model = load_shape_model(o.model);
+  auto model = scan::load_shape_model(o.model);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);
   if (!model) return fail(model.error().message, kExitBadInput);

@@ -7,7 +7,9 @@
 
 #include "storage/files/atomic_write.h"
 #include "tools/commands.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "scan/scan_json.h"
+#include "scan/scan_trust.h"
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
@@ -26,11 +28,13 @@ int fail(const std::string& what, int status) {
 int run_pose(const PoseOptions& o) {
   Result<pose::FaceModel> model = make_error(ErrorCode::kNotFound, "no model");
   if (!o.ssm_model.empty()) {
-    auto ssm = load_shape_model(o.ssm_model);
+    auto ssm = scan::load_shape_model(o.ssm_model);
     if (!ssm) return fail(ssm.error().message, kExitBadInput);
     model = face_model_from_ssm(ssm->model);
   } else {
-    model = load_face_model(o.model);
+    auto face = scan::load_face_model(o.model);
+    if (!face) return fail(face.error().message, kExitBadInput);
+    model = std::move(face->model);
   }
   if (!model) return fail(model.error().message, kExitBadInput);
   std::string csv;

@@ -34,7 +34,7 @@ int run_reconstruct(const ReconstructOptions& o) {
     if (auto s = write_file_atomic(o.frames_csv, csv); !s) return fail(s.error().message, kExitBadInput);
   }
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
-  if (auto s = write_ply(o.out, run->mesh); !s) return fail(s.error().message, kExitBadInput);
+  if (auto s = write_ply(o.out, run->mesh()); !s) return fail(s.error().message, kExitBadInput);
   std::printf("facemorph reconstruct: %s -> %s\n", run->summary.c_str(), o.out.c_str());
   if (o.profile_json.empty()) return kExitOk;
   if (auto s = write_file_atomic(o.profile_json, run->profile.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);

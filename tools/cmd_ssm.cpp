@@ -23,7 +23,9 @@
 #include "storage/files/ply.h"
 #include "storage/files/shape_model_file.h"
 #include "tools/commands.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "scan/scan_json.h"
+#include "scan/scan_trust.h"
 
 namespace fm::tools {
 namespace {
@@ -131,11 +133,11 @@ int run_landmarks(const LandmarksOptions& o) {
   auto mesh = read_ply(o.mesh);
   if (!mesh) return fail("landmarks", mesh.error().message, kExitBadInput);
   if (mesh->faces.empty()) return fail("landmarks", "ply: " + o.mesh + " has no faces", kExitBadInput);
-  auto model = load_shape_model(o.model);
+  auto model = scan::load_shape_model(o.model);
   if (!model) return fail("landmarks", model.error().message, kExitBadInput);
   auto fit = ssm::fit_shape_model(model->model, *mesh);
   if (!fit) return fail("landmarks", fit.error().message, kExitNotMeasurable);
-  const auto doubts = fit_doubts(*fit);
+  const auto doubts = scan::fit_doubts(*fit);
   if (!doubts.empty()) {
     std::string why;
     for (const auto& d : doubts) why += (why.empty() ? "" : "; ") + d;
@@ -143,7 +145,7 @@ int run_landmarks(const LandmarksOptions& o) {
       nlohmann::ordered_json j;
       j["trusted"] = false;
       j["reasons"] = doubts;
-      j["fit"] = fit_to_json(*fit);
+      j["fit"] = scan::fit_to_json(*fit);
       std::printf("%s\n", j.dump(2).c_str());
     }
     return fail("landmarks", "the landmarks cannot be trusted: " + why, kExitNotMeasurable);
@@ -152,9 +154,9 @@ int run_landmarks(const LandmarksOptions& o) {
   if (o.json) {
     nlohmann::ordered_json j;
     j["trusted"] = true;
-    j["landmarks"] = landmarks_to_json_object(fit->on_target);
+    j["landmarks"] = scan::landmarks_to_json_object(fit->on_target);
     j["d_eye_mm"] = (fit->on_target.left_eye - fit->on_target.right_eye).norm() * 1e3;
-    j["fit"] = fit_to_json(*fit);
+    j["fit"] = scan::fit_to_json(*fit);
     j["model"] = model->path;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
@@ -188,7 +190,7 @@ void add_landmarks_command(CLI::App& app, Runner& chosen) {
   CLI::App* sub = app.add_subcommand("landmarks", "place the four landmarks on a face mesh (shape model fit)");
   sub->add_option("--mesh", o->mesh, "face mesh, PLY in metres, +y up, +z out of the face")->required();
   sub->add_option("--out", o->out, "landmarks JSON to write")->required();
-  sub->add_option("--model", o->model, std::string("shape model file (default: $") + kShapeModelEnv + ", then next to the binary)");
+  sub->add_option("--model", o->model, std::string("shape model file (default: $") + scan::kShapeModelEnv + ", then next to the binary)");
   sub->add_flag("--json", o->json, "print one JSON object");
   sub->callback([o, &chosen] { chosen = [o] { return run_landmarks(*o); }; });
 }

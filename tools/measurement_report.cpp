@@ -5,51 +5,6 @@
 #include "tools/commands.h"
 
 namespace fm::tools {
-namespace {
-
-nlohmann::ordered_json point(const Vec3& p) { return nlohmann::ordered_json::array({p.x(), p.y(), p.z()}); }
-
-nlohmann::ordered_json curve_mm(const std::vector<double>& curve_m) {
-  auto a = nlohmann::ordered_json::array();
-  for (double v : curve_m) a.push_back(v * 1e3);
-  return a;
-}
-
-}  // namespace
-
-nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const MeasurementParams& p) {
-  nlohmann::ordered_json j;
-  j["d_eye_mm"] = m.d_eye_m * 1e3;
-  j["morpho_e_mm"] = m.morpho_e_m * 1e3;
-  j["morpho_g_mm"] = m.morpho_g_m * 1e3;
-  j["annuli_mm2"] = m.annuli_m2 * 1e6;
-  j["ab_mm"] = m.ab.length_m * 1e3;
-  j["morpho_e"] = m.morpho_e();
-  j["morpho_g"] = m.morpho_g();
-  j["annuli"] = m.annuli();
-  j["ab"] = m.ab_normalised();
-  j["morpho_e_curve_mm"] = curve_mm(m.morpho_e_curve_m);
-  j["morpho_g_curve_mm"] = curve_mm(m.morpho_g_curve_m);
-  j["ab_points"] = nlohmann::ordered_json::array({point(m.ab.points[0]), point(m.ab.points[1])});
-  j["ab_path_lowest_below_chin_mm"] = m.ab.path_lowest_below_chin_m * 1e3;
-  j["geodesic_method"] = geodesic_method_name(m.geodesic);
-  j["params"] = {{"steps", p.steps},
-                 {"k_e", p.k_e},
-                 {"k_g", p.k_g},
-                 {"k_annulus_inner", p.k_annulus_inner},
-                 {"k_annulus_outer", p.k_annulus_outer},
-                 {"lambda_nose", p.lambda_nose},
-                 {"lambda_chin", p.lambda_chin}};
-  const auto& L = m.landmarks.on_surface;
-  j["landmarks"] = {{"left_eye", point(L.left_eye)},
-                    {"right_eye", point(L.right_eye)},
-                    {"nose_tip", point(L.nose_tip)},
-                    {"chin", point(L.chin)}};
-  const auto& s = m.landmarks.snap_distance_m;
-  j["snap_distance_mm"] = {
-      {"left_eye", s[0] * 1e3}, {"right_eye", s[1] * 1e3}, {"nose_tip", s[2] * 1e3}, {"chin", s[3] * 1e3}};
-  return j;
-}
 
 std::string measurements_to_text(const FaceMeasurements& m) {
   char buf[1024];

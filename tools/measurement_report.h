@@ -1,17 +1,15 @@
-// Turns FaceMeasurements into the CLI's JSON object and its human-readable table.
+// The CLI's human-readable table of FaceMeasurements and its exit status for measurement
+// errors (the JSON forms are shared with the daemon: scan/scan_json.h).
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <string>
 
 #include "algo/features/face_measurements.h"
+#include "scan/scan_json.h"
 
 namespace fm::tools {
 
-// Keys: d_eye_mm, morpho_e_mm, morpho_g_mm, annuli_mm2, ab_mm, morpho_e, morpho_g, annuli, ab,
-// morpho_e_curve_mm, morpho_g_curve_mm, ab_points (metres), ab_path_lowest_below_chin_mm,
-// geodesic_method, params, landmarks (snapped, metres) and snap_distance_mm.
-nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const MeasurementParams& p);
+using scan::measurements_to_json;
 
 std::string measurements_to_text(const FaceMeasurements& m);
 

@@ -14,12 +14,7 @@
 
 #include <Eigen/Geometry>
 
-#include "algo/mesh/mesh_checks.h"
-#include "algo/pose/head_tracker.h"
-#include "algo/recon/reconstructor.h"
-#include "algo/surface/poisson_reconstructor.h"
-#include "algo/surface/smooth_mesh.h"
-#include "algo/surface/trim_to_observed.h"
+#include "algo/pose/pose_angles.h"
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/preview.h"
 #include "storage/files/atomic_write.h"
@@ -75,51 +70,6 @@ std::string frames_csv(const sim::AcquisitionParams& acq) {
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-// Times the stages of each frame: the clock lives here, not in algo.
-class StageTimer final : public recon::StageObserver {
- public:
-  explicit StageTimer(std::size_t frames) {
-    for (auto& v : ms_) v.reserve(frames);
-    totals_.reserve(frames);
-    core_totals_.reserve(frames);
-  }
-  // Starts a frame (and closes the previous one).
-  void start() noexcept {
-    finish();
-    frame_start_ = last_ = Clock::now();
-    head_ms_ = 0.0;
-    in_frame_ = true;
-  }
-  // Closes the current frame: its total is the time from start() to its last stage; the core's
-  // total leaves out the head stage (the reconstruction core's four stages only).
-  void finish() noexcept {
-    if (in_frame_ && totals_.size() < totals_.capacity()) {
-      const double total = std::chrono::duration<double, std::milli>(last_ - frame_start_).count();
-      totals_.push_back(total);
-      core_totals_.push_back(total - head_ms_);
-    }
-    in_frame_ = false;
-  }
-  void stage_done(recon::Stage stage) noexcept override {
-    const auto now = Clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
-    auto& v = ms_[static_cast<std::size_t>(stage)];
-    if (v.size() < v.capacity()) v.push_back(ms);
-    if (stage == recon::Stage::kHead) head_ms_ += ms;
-    last_ = now;
-  }
-  const std::vector<double>& samples(recon::Stage s) const { return ms_[static_cast<std::size_t>(s)]; }
-  const std::vector<double>& frame_totals() const { return totals_; }
-  const std::vector<double>& core_totals() const { return core_totals_; }
-
- private:
-  std::array<std::vector<double>, recon::kNumStages> ms_;
-  std::vector<double> totals_, core_totals_;
-  Clock::time_point last_, frame_start_;
-  double head_ms_ = 0.0;
-  bool in_frame_ = false;
-};
 
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -309,151 +259,94 @@ nlohmann::ordered_json scan_pose_errors(const std::vector<Eigen::Isometry3d>& tr
 }  // namespace
 
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model,
-                                                std::string* frames_csv) {
+                                                std::string* frames_csv, const ssm::ShapeModel* shape_model) {
   const auto t_start = Clock::now();
   auto src = ReplaySource::open(dir);
   if (!src) return std::move(src).error();
   auto true_poses = read_true_poses(dir, (*src)->num_frames());
   if (!true_poses) return std::move(true_poses).error();
-  StageTimer timer((*src)->num_frames());
   const bool tracker_used = pose_model != nullptr;
-  int total = 0, fused = 0, lost = 0, no_head = 0, world_frame = -1;
-  std::vector<int> lost_runs;  // lengths of the runs of consecutive lost frames
-  int lost_run = 0, unfused_run = 0, longest_unfused_run = 0;
-  if (frames_csv != nullptr) *frames_csv = "frame,head_found,trusted,fused,quality,reseeded,mask_pixels\n";
-  std::vector<Vec3> points, normals;
-  std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
-  Vec3 pivot_world = Vec3::Zero();
-  Eigen::Isometry3d T_cam_head0 = Eigen::Isometry3d::Identity();  // the pose estimate at the world frame (head finder pose)
-  double frames_rss_mb = 0.0;
-  {
-    // The per-frame state (volume, pyramids, frame buffer) lives only while frames come in, so
-    // that the surface stage after it reuses that memory (peak RSS = the larger of the two).
-    recon::ReconstructorConfig cfg;
-    cfg.intrinsics = (*src)->info().intrinsics;
-    recon::Reconstructor rec(cfg);
-    std::unique_ptr<pose::HeadTracker> tracker;
-    if (pose_model != nullptr) {
-      pose::HeadTrackerConfig pc;
-      pc.intrinsics = cfg.intrinsics;
-      tracker = std::make_unique<pose::HeadTracker>(pc, *pose_model);
-    }
-    double prev_time_s = 0.0;
-    std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) *
-                                   static_cast<std::size_t>(cfg.intrinsics.height));
-    for (;;) {
-      auto meta = (*src)->read(raw);
-      if (!meta) return std::move(meta).error();
-      if (!meta->has_value()) break;
-      ++total;
-      timer.start();
-      const bool was_initialized = rec.initialized();
-      const float dt_s = total == 1 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_time_s);
-      prev_time_s = (*meta)->time_s;
-      pose::GuidedFrame g;
-      if (tracker) g = pose::process_guided(rec, *tracker, raw, dt_s > 0.0f ? dt_s : 1.0f / 30.0f, &timer);
-      const recon::FrameResult r = tracker ? g.recon : rec.process_frame(raw, &timer);
-      fused += r.fused;
-      no_head += !r.head_found;
-      const bool is_lost = r.head_found && r.quality == recon::TrackQuality::kLost;
-      lost += is_lost;
-      if (is_lost) {
-        ++lost_run;
-      } else if (lost_run > 0) {
-        lost_runs.push_back(lost_run);
-        lost_run = 0;
-      }
-      if (fused > 0 && !r.fused) {
-        longest_unfused_run = std::max(longest_unfused_run, ++unfused_run);
-      } else {
-        unfused_run = 0;
-      }
-      if (frames_csv != nullptr) {
-        char line[96];
-        const bool trusted = tracker ? g.track.filtered.trusted : r.head_found;
-        std::snprintf(line, sizeof line, "%d,%d,%d,%d,%s,%d,%d\n", total - 1, r.head_found ? 1 : 0, trusted ? 1 : 0, r.fused ? 1 : 0,
-                      r.head_found ? recon::track_quality_name(r.quality) : "none", r.reseeded ? 1 : 0, r.roi_pixels);
-        *frames_csv += line;
-      }
-      if (!was_initialized && rec.initialized()) {
-        world_frame = total - 1;
-        const pose::Pose& T = g.track.filtered.accepted ? g.track.measurement.T_cam_head : g.track.filtered.T_cam_head;
-        T_cam_head0 = T.cast<double>();
-      }
-      if (r.head_found && r.quality != recon::TrackQuality::kLost) estimates.emplace_back(total - 1, r.T_world_cam.cast<double>());
-    }
-    timer.finish();
-    if (lost_run > 0) lost_runs.push_back(lost_run);
-    if (fused == 0) {
-      return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(total) + " frames");
-    }
-    rec.extract_points(points, normals);
-    pivot_world = rec.volume().centre().cast<double>();
-    frames_rss_mb = peak_rss_mb();
-  }
-  if (points.size() < 1000) {
-    return make_error(ErrorCode::kNumerical, "too little surface was fused (" + std::to_string(points.size()) + " points)");
-  }
-  const auto t_poisson = Clock::now();
-  PoissonReconstructor poisson(PoissonConfig{});
-  TriMesh closed;
-  auto stats = poisson.reconstruct(points, normals, {}, closed);
-  if (!stats) return std::move(stats).error();
-  const double poisson_ms = ms_since(t_poisson);
-  const auto t_trim = Clock::now();
-  auto mesh = trim_to_observed(closed, points, TrimParams{});
-  if (!mesh) return std::move(mesh).error();
-  const double trim_ms = ms_since(t_trim);
-  const auto t_smooth = Clock::now();
-  smooth_taubin(*mesh);  // marching-tetrahedra facets inflate lengths and areas (smooth_mesh.h)
-  const double smooth_ms = ms_since(t_smooth);
-  const MeshReport report = check_mesh(*mesh, MeshTopology(*mesh));
+  scan::ScanConfig cfg;
+  cfg.intrinsics = (*src)->info().intrinsics;
+  cfg.encoding = (*src)->info().encoding;
+  cfg.head_finder = tracker_used ? scan::HeadFinder::kPose : scan::HeadFinder::kRoi;
+  cfg.max_frames = std::max<int>(1, static_cast<int>((*src)->num_frames()));
   ReconstructionRun run;
+  run.session = std::make_unique<scan::ScanSession>(cfg, scan::ScanModels{shape_model, pose_model});
+  scan::ScanSession& session = *run.session;
+  session.start();
+  if (frames_csv != nullptr) *frames_csv = "frame,head_found,trusted,fused,quality,reseeded,mask_pixels\n";
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) * static_cast<std::size_t>(cfg.intrinsics.height));
+  for (;;) {
+    auto meta = (*src)->read(raw);
+    if (!meta) return std::move(meta).error();
+    if (!meta->has_value()) break;
+    const scan::FrameRecord& r = session.push(raw, (*meta)->time_s);
+    if (frames_csv != nullptr) {
+      char line[96];
+      std::snprintf(line, sizeof line, "%d,%d,%d,%d,%s,%d,%d\n", r.index, r.head_found ? 1 : 0, r.trusted ? 1 : 0, r.fused ? 1 : 0,
+                    r.head_found ? recon::track_quality_name(r.quality) : "none", r.reseeded ? 1 : 0, r.mask_pixels);
+      *frames_csv += line;
+    }
+  }
+  const double frames_rss_mb = peak_rss_mb();
+  auto surface = session.build_surface();
+  if (!surface) return std::move(surface).error();
+  const scan::FrameSummary f = session.frame_summary();
+  const scan::StageSamples& t = session.stage_samples();
+  std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
+  for (const scan::FrameRecord& r : session.frame_records()) {
+    if (r.tracked) estimates.emplace_back(r.index, r.T_world_cam.cast<double>());
+  }
   nlohmann::ordered_json& j = run.profile;
-  j["frames_total"] = total;
-  j["frames_fused"] = fused;
-  j["frames_lost"] = lost;
-  j["lost_runs"] = lost_runs;
-  j["longest_lost_run"] = lost_runs.empty() ? 0 : *std::max_element(lost_runs.begin(), lost_runs.end());
-  j["longest_unfused_run"] = longest_unfused_run;
-  j["frames_without_head"] = no_head;
+  j["frames_total"] = f.total;
+  j["frames_fused"] = f.fused;
+  j["frames_lost"] = f.lost;
+  j["lost_runs"] = f.lost_runs;
+  j["longest_lost_run"] = f.longest_lost_run;
+  j["longest_unfused_run"] = f.longest_unfused_run;
+  j["frames_without_head"] = f.without_head;
   const std::array<std::pair<const char*, recon::Stage>, 4> stages{
       {{"preprocess", recon::Stage::kPreprocess}, {"track", recon::Stage::kTrack},
        {"integrate", recon::Stage::kIntegrate}, {"raycast", recon::Stage::kRaycast}}};
-  for (const auto& [name, stage] : stages) {
-    j[name] = {{"median_ms", percentile(timer.samples(stage), 0.5)}, {"p95_ms", percentile(timer.samples(stage), 0.95)}};
-  }
+  const auto stat = [](const std::vector<double>& v) {
+    return nlohmann::ordered_json{{"median_ms", percentile(v, 0.5)}, {"p95_ms", percentile(v, 0.95)}};
+  };
+  for (const auto& [name, stage] : stages) j[name] = stat(t.stage_ms[static_cast<std::size_t>(stage)]);
   if (tracker_used) {
     // raw frame -> head pose, Kalman filter, face + neck mask (algo/pose), before the core
-    const auto& h = timer.samples(recon::Stage::kHead);
-    j["head"] = {{"median_ms", percentile(h, 0.5)}, {"p95_ms", percentile(h, 0.95)}};
+    j["head"] = stat(t.stage_ms[static_cast<std::size_t>(recon::Stage::kHead)]);
   }
   // frame: the core's four stages (preprocess + track + integrate + raycast) per frame;
   // frame_with_head adds the head stage (--head-finder pose).
-  j["frame"] = {{"median_ms", percentile(timer.core_totals(), 0.5)}, {"p95_ms", percentile(timer.core_totals(), 0.95)}};
-  if (tracker_used) {
-    j["frame_with_head"] = {{"median_ms", percentile(timer.frame_totals(), 0.5)},
-                            {"p95_ms", percentile(timer.frame_totals(), 0.95)}};
-  }
-  j["points"] = points.size();
-  j["poisson_ms"] = poisson_ms;
-  j["trim_ms"] = trim_ms;
-  j["smooth_ms"] = smooth_ms;
-  j["mesh"] = {{"vertices", mesh->num_vertices()}, {"faces", mesh->num_faces()}, {"clean_face_mesh", report.is_clean_face_mesh()}};
+  j["frame"] = stat(t.core_ms);
+  if (tracker_used) j["frame_with_head"] = stat(t.frame_ms);
+  const TriMesh& mesh = session.mesh();
+  j["points"] = surface->points;
+  j["poisson_ms"] = surface->poisson_ms;
+  j["trim_ms"] = surface->trim_ms;
+  j["smooth_ms"] = surface->smooth_ms;
+  j["mesh"] = {{"vertices", mesh.num_vertices()}, {"faces", mesh.num_faces()}, {"clean_face_mesh", surface->mesh.is_clean_face_mesh()}};
   if (!true_poses->empty()) {
-    j["trajectory"] = trajectory_errors(*true_poses, world_frame, estimates, pivot_world);
-    if (tracker_used) j["scan_pose"] = scan_pose_errors(*true_poses, T_cam_head0, estimates);
+    j["trajectory"] = trajectory_errors(*true_poses, session.world_frame(), estimates, session.volume_centre_world());
+    if (tracker_used) j["scan_pose"] = scan_pose_errors(*true_poses, session.T_cam_head_at_world_frame(), estimates);
   }
   j["total_s"] = ms_since(t_start) / 1e3;
   j["frames_peak_rss_mb"] = frames_rss_mb;
   j["peak_rss_mb"] = peak_rss_mb();
   char line[256];
   std::snprintf(line, sizeof line, "%d frames, %d fused, %d lost, %d without a head; %zu points -> %zu vertices (%s)",
-                total, fused, lost, no_head, points.size(), mesh->num_vertices(),
-                report.is_clean_face_mesh() ? "clean" : "NOT clean");
+                f.total, f.fused, f.lost, f.without_head, surface->points, mesh.num_vertices(),
+                surface->mesh.is_clean_face_mesh() ? "clean" : "NOT clean");
   run.summary = line;
-  run.mesh = std::move(*mesh);
   return run;
+}
+
+void add_verdict_timings(nlohmann::ordered_json& profile, const scan::ScanVerdict& v) {
+  profile["landmarks_ms"] = v.fit_ms;
+  profile["measure_ms"] = v.measure_ms;
+  profile["after_last_frame_ms"] = profile["poisson_ms"].get<double>() + profile["trim_ms"].get<double>() +
+                                   profile["smooth_ms"].get<double>() + v.fit_ms + v.measure_ms;
 }
 
 int reconstruction_exit_status(const Error& e) { return e.code == ErrorCode::kNumerical ? 3 : 2; }

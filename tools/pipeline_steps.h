@@ -1,8 +1,11 @@
-// The steps the CLI commands share: write a simulated recording, reconstruct a recording.
-// `simulate`, `reconstruct` and `demo` are thin wrappers around these.
+// The steps the CLI commands share: write a simulated recording, replay a recording through
+// the scan pipeline (scan/scan_session.h, shared with the daemon) and compare it with the
+// recording's ground truth when it has one. `simulate`, `reconstruct`, `scan` and `demo` are
+// thin wrappers around these.
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,6 +16,8 @@
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
 #include "algo/pose/face_model.h"
+#include "algo/ssm/shape_model.h"
+#include "scan/scan_session.h"
 #include "sim/acquisition.h"
 #include "tools/head_options.h"
 
@@ -36,21 +41,29 @@ bool has_clutter(const SimulationSpec& spec);
 Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpec& spec, const std::filesystem::path& dir);
 
 struct ReconstructionRun {
-  TriMesh mesh;                    // trimmed, head frame, metres
+  std::unique_ptr<scan::ScanSession> session;  // after build_surface(): label_and_measure() may follow
   nlohmann::ordered_json profile;  // frames, per-stage median/p95 ms, poisson_ms, total_s, peak_rss_mb
   std::string summary;             // one line for the user
+  const TriMesh& mesh() const { return session->mesh(); }  // trimmed, head frame, metres
 };
 
-// Replays `dir` through the reconstruction. Errors: the recording's own (kParse, kNotFound, ...),
-// kNumerical when nothing usable was fused or the mesh cannot be made clean.
-// pose_model (optional): use the head pose + segmentation stage (algo/pose HeadTrackerStage)
-// with this generic face instead of the head-ROI stand-in. frames_csv (optional): filled with
-// one line per frame (head found, trusted, fused, tracking quality, re-seeded, mask pixels).
+// Replays `dir` through a scan session (every frame, in order) and builds its surface.
+// Errors: the recording's own (kParse, kNotFound, ...), kNumerical when nothing usable was
+// fused or the mesh cannot be made clean.
+// pose_model (optional): use the head pose + segmentation stage (algo/pose HeadTracker)
+// with this generic face instead of the head-ROI stand-in. shape_model (optional): lets the
+// caller run session->label_and_measure(). frames_csv (optional): filled with one line per
+// frame (head found, trusted, fused, tracking quality, re-seeded, mask pixels).
 // The profile's lost_runs / longest_lost_run: the runs of consecutive frames with a head whose
 // tracking was lost (the recovery); longest_unfused_run: the longest run of frames not fused
-// after the first fused one (lost, or not trusted: a hand over the face).
+// after the first fused one (lost, or not trusted: a hand over the face). With ground truth
+// (groundtruth/poses.csv) the profile adds the trajectory errors (and scan_pose with the pose finder).
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model = nullptr,
-                                                std::string* frames_csv = nullptr);
+                                                std::string* frames_csv = nullptr, const ssm::ShapeModel* shape_model = nullptr);
+
+// The profile keys of a scan's post-capture work (landmarks_ms, measure_ms and
+// after_last_frame_ms = Poisson + trim + smoothing + fit + measurements).
+void add_verdict_timings(nlohmann::ordered_json& profile, const scan::ScanVerdict& v);
 
 // Ground-truth head poses of a simulated recording (groundtruth/poses.csv, T_cam_head per
 // frame), or an empty vector when the recording has none. A present but malformed file is an error.

@@ -14,6 +14,7 @@
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/head_generator.h"
 #include "sim/labels.h"
+#include "scan/model_files.h"
 #include "storage/files/face_model_file.h"
 #include "storage/files/pgm_image.h"
 #include "tools/csv_table.h"
@@ -71,22 +72,6 @@ struct AngleErrors {
 };
 
 }  // namespace
-
-Result<pose::FaceModel> load_face_model(const std::string& explicit_path) {
-  namespace fs = std::filesystem;
-  if (!explicit_path.empty()) return read_face_model(explicit_path);
-  if (const char* env = std::getenv(kFaceModelEnv); env != nullptr && *env != '\0') return read_face_model(env);
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  const fs::path dir = ec ? fs::path() : exe.parent_path();
-  std::string looked;
-  for (const fs::path& c : {dir / kFaceModelFileName, dir / ".." / "share" / "facemorph" / kFaceModelFileName}) {
-    if (!dir.empty() && fs::is_regular_file(c, ec)) return read_face_model(c);
-    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
-  }
-  return make_error(ErrorCode::kNotFound, std::string("no face model: give --model FILE or set ") + kFaceModelEnv + " (looked in " +
-                                              looked + "; build one with facemorph pose-model-build)");
-}
 
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   // Regions from the generator's template (the SSM's points are template vertices): face and
@@ -262,14 +247,14 @@ void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o) {
       ->check(CLI::IsMember({"pose", "roi"}))
       ->capture_default_str();
   sub.add_option("--pose-model", o.pose_model,
-                 std::string("generic face model for --head-finder pose (default: $") + kFaceModelEnv + ", then next to the binary)");
+                 std::string("generic face model for --head-finder pose (default: $") + scan::kFaceModelEnv + ", then next to the binary)");
 }
 
 Result<std::optional<pose::FaceModel>> head_finder_model(const HeadFinderOptions& o) {
   if (o.finder == "roi") return std::optional<pose::FaceModel>{};
-  auto m = load_face_model(o.pose_model);
+  auto m = scan::load_face_model(o.pose_model);
   if (!m) return std::move(m).error();
-  return std::optional<pose::FaceModel>(std::move(*m));
+  return std::optional<pose::FaceModel>(std::move(m->model));
 }
 
 }  // namespace fm::tools

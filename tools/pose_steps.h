@@ -17,14 +17,6 @@
 
 namespace fm::tools {
 
-inline constexpr const char* kFaceModelFileName = "head_model.fmhm";
-inline constexpr const char* kFaceModelEnv = "FACEMORPH_POSE_MODEL";
-
-// The generic face model: `explicit_path` if given, else $FACEMORPH_POSE_MODEL, else
-// head_model.fmhm next to the facemorph binary (the build copies it there), else
-// ../share/facemorph/ from the binary. Errors: kNotFound naming the places looked at; the file's.
-Result<pose::FaceModel> load_face_model(const std::string& explicit_path);
-
 // The face model from the SSM mean (its surface points and its chin landmark, head frame).
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
 
@@ -33,7 +25,7 @@ Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
 // "roi": the nearest-blob sphere stand-in of algo/recon (a plain wall behind, nobody else).
 struct HeadFinderOptions {
   std::string finder = "pose";
-  std::string pose_model;  // generic face model file (default as load_face_model says)
+  std::string pose_model;  // generic face model file (default as scan::load_face_model says)
 };
 void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o);
 // The face model for "pose", nothing for "roi". Errors: those of load_face_model.

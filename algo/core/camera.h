@@ -39,6 +39,19 @@ inline double kinect_metres_to_raw(double z) noexcept { return (1.0 / z - kKinec
 // Depth step of one raw unit at depth z: dz/draw = z^2 * |kKinectRawScale| (1.97 mm at 0.8 m).
 inline double kinect_depth_step(double z) noexcept { return z * z * -kKinectRawScale; }
 
+// How a sensor's uint16 depth samples are to be read (sensor-agnostic frames, issue 15):
+// libfreenect's raw 11-bit disparity (Kinect v1, fakenect recordings; kKinectNoData = none), or
+// depth in millimetres (OpenNI2's PIXEL_FORMAT_DEPTH_1_MM: Asus Xtion, PrimeSense, Orbbec; 0 = none).
+enum class DepthEncoding : std::uint8_t { kKinectDisparity11, kMillimetres };
+
+// "kinect_disparity11" | "millimetres".
+const char* depth_encoding_name(DepthEncoding e) noexcept;
+
+// Metres for one sample of the given encoding; 0 for no data.
+inline double depth_sample_to_metres(DepthEncoding e, std::uint16_t v) noexcept {
+  return e == DepthEncoding::kMillimetres ? v * 1e-3 : kinect_raw_to_metres(v);
+}
+
 // Axial noise of the Kinect v1 (Nguyen, Izadi, Lovell 2012): sigma_z(z) in metres.
 inline double kinect_axial_sigma(double z) noexcept { return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4); }
 

@@ -1,4 +1,5 @@
 #include "algo/core/assert.h"
+#include "algo/core/camera.h"
 #include "algo/core/result.h"
 
 #include <cstdio>
@@ -18,6 +19,14 @@ const char* error_code_name(ErrorCode code) noexcept {
     case ErrorCode::kNumerical: return "numerical failure";
   }
   return "unknown error";
+}
+
+const char* depth_encoding_name(DepthEncoding e) noexcept {
+  switch (e) {
+    case DepthEncoding::kKinectDisparity11: return "kinect_disparity11";
+    case DepthEncoding::kMillimetres: return "millimetres";
+  }
+  return "unknown";
 }
 
 namespace detail {

@@ -30,8 +30,9 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
   }
   converted_.assign(pixels(intr_[0]), 0.0f);
   depth_.assign(pixels(intr_[0]), 0.0f);
+  metres_.assign(p_.encoding == DepthEncoding::kMillimetres ? std::size_t{65536} : std::size_t{kKinectNoData} + 1, 0.0f);
   for (std::size_t r = 0; r < metres_.size(); ++r) {
-    const auto z = static_cast<float>(kinect_raw_to_metres(static_cast<std::uint16_t>(r)));
+    const auto z = static_cast<float>(depth_sample_to_metres(p_.encoding, static_cast<std::uint16_t>(r)));
     metres_[r] = (z >= p_.min_depth_m && z <= p_.max_depth_m) ? z : 0.0f;
   }
   const float two_s2 = 2.0f * p_.bilateral_sigma_px * p_.bilateral_sigma_px;
@@ -51,7 +52,8 @@ FramePyramid::FramePyramid(const Intrinsics& intr, const PreprocessParams& param
 
 void FramePyramid::convert_raw(std::span<const std::uint16_t> raw) noexcept {
   FM_ASSERT(raw.size() == converted_.size(), "raw frame size does not match the intrinsics");
-  for (std::size_t i = 0; i < raw.size(); ++i) converted_[i] = metres_[std::min<std::size_t>(raw[i], kKinectNoData)];
+  const std::size_t last = metres_.size() - 1;
+  for (std::size_t i = 0; i < raw.size(); ++i) converted_[i] = metres_[std::min<std::size_t>(raw[i], last)];
 }
 
 void FramePyramid::load_raw(std::span<const std::uint16_t> raw) noexcept {

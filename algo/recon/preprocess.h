@@ -21,6 +21,9 @@
 namespace fm::recon {
 
 struct PreprocessParams {
+  // How the sensor's samples read (Kinect disparity or millimetres): one table maps every
+  // possible uint16 sample to metres, so the per-pixel conversion is the same lookup for both.
+  DepthEncoding encoding = DepthEncoding::kKinectDisparity11;
   float min_depth_m = 0.4f;   // Kinect v1 near limit; closer or farther -> invalid
   float max_depth_m = 2.0f;
   // Flying pixels: a pixel whose depth differs from a valid 8-neighbour by more than
@@ -50,8 +53,9 @@ class FramePyramid {
   // Every allocation happens here. Pre: intr.width and intr.height divisible by 4.
   FramePyramid(const Intrinsics& intr, const PreprocessParams& params);
 
-  // raw: width*height 11-bit disparities (kKinectNoData = none). Fills depth_m() (metres, 0 =
-  // invalid) with range-checked, flying-pixel-free depth. Pre: raw.size() == width*height.
+  // raw: width*height samples in params().encoding (11-bit disparities, kKinectNoData = none;
+  // or millimetres, 0 = none). Fills depth_m() (metres, 0 = invalid) with range-checked,
+  // flying-pixel-free depth. Pre: raw.size() == width*height.
   void load_raw(std::span<const std::uint16_t> raw) noexcept;
   // raw -> converted_m() only (metres, range-checked, flying pixels still in); depth_m() is
   // left as it was until keep_sphere(). Pre: raw.size() == width*height.
@@ -104,7 +108,9 @@ class FramePyramid {
   std::vector<float> depth_;      // metres, level 0, unfiltered
   std::array<std::vector<float>, kPyramidLevels> filtered_;
   std::array<PointNormalMap, kPyramidLevels> maps_;
-  std::array<float, kKinectNoData + 1> metres_{};  // raw value -> depth, range-checked (0 = invalid)
+  // Sample value -> depth, range-checked (0 = invalid): 2048 entries for disparity (larger
+  // values clamp to the no-data entry), 65536 for millimetres. Sized once.
+  std::vector<float> metres_;
   std::array<float, 7 * 7> spatial_w_{};
   std::array<float, 256> range_w_{};
   float range_bin_inv_ = 0;

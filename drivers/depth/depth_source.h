@@ -1,5 +1,7 @@
-// A depth sensor or a recording, behind one small interface (STYLE G11). Frames are libfreenect's
-// raw 11-bit disparity (kKinectNoData = no data), row-major, width x height of info().
+// A depth sensor or a recording, behind one small interface (STYLE G11). Frames are uint16
+// samples in info().encoding, row-major, width x height of info(): libfreenect's raw 11-bit
+// disparity (kKinectNoData = no data) for the Kinect v1 and its recordings, millimetres (0 = no
+// data) for OpenNI2 devices.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +17,7 @@ namespace fm {
 struct SensorInfo {
   std::string model;       // "kinect1", ...
   Intrinsics intrinsics;   // of the depth image
+  DepthEncoding encoding = DepthEncoding::kKinectDisparity11;
   std::string source;      // device serial or recording path
 };
 
