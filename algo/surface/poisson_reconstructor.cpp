@@ -79,8 +79,10 @@ PoissonReconstructor::PoissonReconstructor(const PoissonConfig& config) : cfg_(c
   for (std::size_t l = 0; l < levels_.size(); ++l) {
     const std::size_t n = ix(cfg_.max_resolution >> l) + 1;
     const std::size_t nodes = n * n * n;
+    // Capacity for the worst case, reserved, not filled: untouched pages cost no memory
+    // (RSS), so a face grid (about a third of the cube) makes resident only what it uses.
     for (auto* v : {&levels_[l].x, &levels_[l].b, &levels_[l].r, &levels_[l].p, &levels_[l].q, &levels_[l].diag}) {
-      v->resize(nodes);
+      v->reserve(nodes);
     }
   }
   for (auto* v : {&pos_, &nrm_}) v->reserve(cfg_.max_points);
@@ -135,6 +137,8 @@ void PoissonReconstructor::setup_grid() {
     levels_[l].ny = (cells[1] >> l) + 1;
     levels_[l].nz = (cells[2] >> l) + 1;
     levels_[l].h = h * static_cast<double>(1 << l);
+    Level& lv = levels_[l];
+    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) v->resize(lv.nodes());  // within the capacity
   }
 }
 

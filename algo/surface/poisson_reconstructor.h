@@ -16,8 +16,10 @@
 // Grid: cubic cells; the longest side of the bounding box (plus `padding` on each side) gets
 // max_resolution cells, the other sides as many cells as they need (rounded up to a multiple of
 // 2^(levels-1)), so the grid adapts to the box (a face scan at 128: about 89 x 129 x 73 nodes,
-// 2.5 mm cells). Memory: 6 floats per node and level, sized by the constructor for the worst case
-// (max_resolution + 1)^3 (128: about 58 MB in all) plus about 100 bytes per point for max_points.
+// 2.5 mm cells). Memory: 6 floats per node and level, reserved by the constructor for the worst
+// case (max_resolution + 1)^3 (128: about 58 MB of address space) plus about 100 bytes per point
+// for max_points; only the nodes of the actual grid are touched, so the resident memory is what
+// the largest grid so far used (a face at 128: about 22 MB).
 // Measured (x86-64 Release, one core): 80k head samples at 128 -> 0.24 s; 100k sphere samples on a
 // full 129^3 grid -> 0.7 s. Unit tests use 48-96 cells.
 #pragma once
