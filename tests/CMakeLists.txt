@@ -53,6 +53,12 @@ fm_add_test(fm_test_storage_files
           storage/pgm_image_test.cpp storage/face_model_file_test.cpp
   LIBS fm_storage_files LABELS storage)
 target_compile_definitions(fm_test_storage_files PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+# The SQLite MeasurementStore on real database files in temp dirs (tests also use sqlite3
+# directly, to build databases at older schema versions and to inspect them).
+fm_add_test(fm_test_store
+  SOURCES storage/sha256_test.cpp storage/measurement_store_test.cpp storage/store_durability_test.cpp
+          storage/store_open_test.cpp
+  LIBS fm_storage SQLite::SQLite3 LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
           sim/session_clutter_test.cpp sim/session_allocation_test.cpp

@@ -2,6 +2,8 @@
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(PNG REQUIRED)                      # previews (storage/files/png_image)
+# SQLite: the MeasurementStore (storage/). 3.37 for STRICT tables; Debian 12 has 3.40.
+find_package(SQLite3 3.37 REQUIRED)             # imported target SQLite::SQLite3
 find_package(PkgConfig REQUIRED)
 # libfreenect: the fakenect replay test links the real API (its fakenect build replays recordings).
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)

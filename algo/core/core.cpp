@@ -16,6 +16,7 @@ const char* error_code_name(ErrorCode code) noexcept {
     case ErrorCode::kNotFound: return "not found";
     case ErrorCode::kBoundaryTooClose: return "boundary too close";
     case ErrorCode::kNumerical: return "numerical failure";
+    case ErrorCode::kCorrupt: return "corrupt";
   }
   return "unknown error";
 }

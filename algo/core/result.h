@@ -18,6 +18,7 @@ enum class ErrorCode : std::uint8_t {
   kNotFound,          // a thing the input should contain is absent
   kBoundaryTooClose,  // a measurement's sphere or disk reaches the mesh boundary
   kNumerical,         // a computation failed (degenerate geometry, no convergence)
+  kCorrupt,           // stored data failed its integrity check (database quick_check, file hash)
 };
 
 const char* error_code_name(ErrorCode code) noexcept;
