@@ -53,7 +53,15 @@ unset(ENV{PKG_CONFIG_PATH})
 # on the board; otherwise qemu's default "max" CPU, which runs any armv8 -mcpu.
 find_program(FM_QEMU_AARCH64 NAMES qemu-aarch64 qemu-aarch64-static)
 if(FM_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR "${FM_QEMU_AARCH64};-L;/usr/${FM_CROSS_TRIPLE}")
+  # -L makes the guest's loader the cross one (/usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1,
+  # libc6-arm64-cross), but its default search path then finds libc.so.6 in the multiarch
+  # /lib/aarch64-linux-gnu first (libc6:arm64, which the :arm64 -dev packages pull in, a newer
+  # Debian update of 2.36). That mixed ld.so/libc pair hangs in the first pthread_create (any test
+  # that starts a thread spins forever; single-threaded tests do not notice). LD_LIBRARY_PATH makes
+  # libc, libstdc++ and libgcc come from the cross set, matching its loader; the other arm64
+  # libraries (sqlite3, png, freenect, gtest) are still found in the multiarch directories.
+  set(CMAKE_CROSSCOMPILING_EMULATOR
+      "${FM_QEMU_AARCH64};-L;/usr/${FM_CROSS_TRIPLE};-E;LD_LIBRARY_PATH=/usr/${FM_CROSS_TRIPLE}/lib")
   if(FM_BOARD_CPU)
     execute_process(COMMAND "${FM_QEMU_AARCH64}" -cpu help
                     OUTPUT_VARIABLE _fm_qemu_cpus ERROR_QUIET)   # lists the models, exits 1
