@@ -268,6 +268,7 @@ Result<std::unique_ptr<MeasurementStore::Impl>> open_impl(const StoreConfig& cfg
   }
   if (Status ok = configure_connection(*s); !ok) return std::move(ok).error();
   if (Status ok = migrate(*s, version_before); !ok) return std::move(ok).error();
+  if (!existed) (void)sync_directory(cfg.state_dir);  // best effort: the new database's entry
   if (Status ok = prepare_all(*s); !ok) return std::move(ok).error();
   if (Status ok = open_lock_file(*s); !ok) return std::move(ok).error();
   bool checked = false;

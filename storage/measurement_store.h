@@ -215,7 +215,7 @@ class MeasurementStore {
   std::filesystem::path database_path() const;  // state_dir/facemorph.db
   int schema_version() const noexcept;
 
-  struct Impl;
+  struct Impl;  // opaque (storage/store_impl.h): the connection, statements and paths
 
  private:
   explicit MeasurementStore(std::unique_ptr<Impl> impl) noexcept;
