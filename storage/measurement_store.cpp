@@ -89,13 +89,31 @@ Result<int> check_existing(const MeasurementStore::Impl& s) {
   return static_cast<int>(*version);
 }
 
+// PRAGMA journal_mode=WAL. Switching a rollback-journal file needs the exclusive lock, and
+// SQLite answers SQLITE_BUSY at once, without its busy handler, while another connection holds
+// a lock on it (two stores opening a fresh database together): retry for busy_timeout_ms.
+Status enable_wal(const MeasurementStore::Impl& s) {
+  sqlite3* db = s.db.get();
+  auto st = sql::prepare(db, "PRAGMA journal_mode=WAL", s.where);
+  if (!st) return std::move(st).error();
+  for (int waited_ms = 0;; waited_ms += 5) {
+    sql::Query q(st->get());
+    const int rc = q.step();
+    if (rc == SQLITE_ROW) {
+      const std::string mode = q.text(0);
+      if (mode == "wal") return {};
+      return make_error(ErrorCode::kIo, "store: set journal_mode=WAL: SQLite kept '" + mode + "' (" + s.where + ")");
+    }
+    if ((rc & 0xff) != SQLITE_BUSY || waited_ms >= s.cfg.busy_timeout_ms) {
+      return s.sql_error(rc, "set journal_mode=WAL");
+    }
+    sqlite3_sleep(5);
+  }
+}
+
 Status configure_connection(const MeasurementStore::Impl& s) {
   sqlite3* db = s.db.get();
-  auto mode = sql::query_text(db, "PRAGMA journal_mode=WAL", "set journal_mode=WAL", s.where);
-  if (!mode) return std::move(mode).error();
-  if (*mode != "wal") {
-    return make_error(ErrorCode::kIo, "store: set journal_mode=WAL: SQLite kept '" + *mode + "' (" + s.where + ")");
-  }
+  if (Status ok = enable_wal(s); !ok) return ok;
   if (Status ok = sql::exec(db, "PRAGMA synchronous=FULL; PRAGMA foreign_keys=ON;", "set pragmas", s.where); !ok) {
     return ok;
   }

@@ -301,7 +301,8 @@ TEST(StoreMigrations, FromAnEmptySqliteDatabase) {
 
 // Two threads open the same fresh directory at once: each migration step is applied once.
 TEST(StoreMigrations, ConcurrentFirstOpens) {
-  for (int round = 0; round < 3; ++round) {
+  for (int round = 0; round < 8; ++round) {
+    SCOPED_TRACE("round " + std::to_string(round));
     TempDir d;
     Status results[2];
     std::thread a([&] {
