@@ -216,18 +216,17 @@ TEST(StoreBackup, ConsistentWhileAnotherConnectionWrites) {
 
   std::atomic<bool> stop{false};
   std::atomic<int> written{0};
+  std::atomic<bool> writer_done{false};
   std::thread writer([&] {
     auto w = MeasurementStore::open(test::config_for(dir.path()));
-    if (!w) {
-      ADD_FAILURE() << w.error().message;
-      return;
-    }
-    for (int i = 0; i < 2000 && !stop.load(); ++i) {  // bounded either way
+    if (!w) ADD_FAILURE() << w.error().message;
+    for (int i = 0; w && i < 2000 && !stop.load(); ++i) {  // bounded either way
       if (!w->add_reference(*u, Reference{1000 + i, "weight", 70, "kg", 0})) break;
       ++written;
     }
+    writer_done = true;
   });
-  while (written.load() < 5) std::this_thread::yield();
+  while (written.load() < 5 && !writer_done.load()) std::this_thread::yield();
   std::vector<std::uint64_t> sizes;
   for (int b = 0; b < 3; ++b) {
     const fs::path dest = store->backups_dir() / ("backup" + std::to_string(b) + ".db");
