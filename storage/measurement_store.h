@@ -136,8 +136,8 @@ int latest_schema_version() noexcept;
 class MeasurementStore {
  public:
   // Creates state_dir (and files/, backups/) if needed, then opens or creates
-  // state_dir/facemorph.db. An existing file is checked first, read-only, before anything is
-  // written to it: not SQLite, or PRAGMA quick_check not "ok" -> kCorrupt (the file is left
+  // state_dir/facemorph.db. An existing file is checked first, by reads only (checkpoint-on-
+  // close off), before anything is written to it: not SQLite, or PRAGMA quick_check not "ok" -> kCorrupt (the file is left
   // exactly as it was; the message names the file and the first problem); a user_version
   // newer than latest_schema_version() -> kUnsupported (never downgraded). Then WAL,
   // synchronous=FULL, foreign_keys=ON, busy_timeout; the numbered migrations from the file's
@@ -149,6 +149,8 @@ class MeasurementStore {
   // Cost: O(database size) for quick_check + O(#files). `report` (optional) is filled on success.
   static Result<MeasurementStore> open(const StoreConfig& cfg, OpenReport* report = nullptr);
 
+  // Move-only. A moved-from store may only be destroyed or assigned to; any other call is a
+  // bug (FM_ASSERT aborts).
   MeasurementStore(MeasurementStore&&) noexcept;
   MeasurementStore& operator=(MeasurementStore&&) noexcept;
   MeasurementStore(const MeasurementStore&) = delete;
