@@ -118,3 +118,28 @@ fm_add_test(fm_test_scan
   SOURCES scan/scan_session_test.cpp
   LIBS fm_scan fm_storage_files fm_sim fm_algo_surface LABELS scan COST 40)
 target_compile_definitions(fm_test_scan PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+
+if(FM_BUILD_DAEMON)
+  fm_add_test(fm_test_daemon
+    SOURCES daemon/protocol_test.cpp daemon/config_test.cpp
+    LIBS fm_daemon_lib fm_storage_files LABELS daemon)
+  target_compile_definitions(fm_test_daemon PRIVATE FM_DEFAULT_CONFIG_FILE="${PROJECT_SOURCE_DIR}/systemd/facemorphd.conf")
+
+  # The daemon end to end: the real facemorphd binary (through the emulator under qemu: the test
+  # execs it, qemu-user does not run a foreign binary exec'ed from inside the guest by itself).
+  if(FM_BUILD_TOOLS)
+    string(REPLACE ";" "|" FM_EMULATOR_LIST "${CMAKE_CROSSCOMPILING_EMULATOR}")
+    fm_add_test(fm_test_daemon_e2e
+      SOURCES daemon/daemon_e2e_test.cpp daemon/daemon_harness.cpp
+      LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150)
+    target_compile_definitions(fm_test_daemon_e2e PRIVATE
+      FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
+      FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
+      FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+    add_dependencies(fm_test_daemon_e2e facemorphd)
+  endif()
+
+  add_test(NAME daemon.units COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/units_test.sh
+           ${PROJECT_SOURCE_DIR}/systemd $<TARGET_FILE:facemorphd>)
+  set_tests_properties(daemon.units PROPERTIES LABELS daemon)
+endif()

@@ -7,9 +7,10 @@ find_package(SQLite3 3.37 REQUIRED)             # imported target SQLite::SQLite
 find_package(PkgConfig REQUIRED)
 # libfreenect: the fakenect replay test links the real API (its fakenect build replays recordings).
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
-if(FM_BUILD_TOOLS)
+if(FM_BUILD_TOOLS OR FM_BUILD_DAEMON)
   find_package(CLI11 2.1 REQUIRED)
 endif()
+find_package(Threads REQUIRED)                 # the daemon's scan worker
 if(FM_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -10,6 +10,14 @@ target_link_libraries(fm_tools_lib
 
 add_executable(facemorph main.cpp)
 target_link_libraries(facemorph PRIVATE fm_tools_lib fm_warnings)
+install(TARGETS facemorph RUNTIME DESTINATION bin)
+
+# The daemon's client (issue 15): the socket protocol only, no algorithm.
+if(FM_BUILD_DAEMON)
+  add_executable(facemorphctl facemorphctl.cpp)
+  target_link_libraries(facemorphctl PRIVATE fm_protocol CLI11::CLI11 fm_warnings)
+  install(TARGETS facemorphctl RUNTIME DESTINATION bin)
+endif()
 
 # The face shape model (issue 7), built by `facemorph ssm-build` (data/ssm/README.md) and
 # committed; the CLI finds it next to its binary, or in share/facemorph when installed.

@@ -1,0 +1,419 @@
+// facemorphd end to end (issue 15; STYLE G20): the real daemon binary on replayed recordings, a
+// real socket, a real NOTIFY_SOCKET listener and real SQLite files. The scan the daemon stores
+// must equal what the shared pipeline gives in-process on the same recording.
+#include <grp.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "daemon_harness.h"
+#include "drivers/depth/fakenect_recording.h"
+#include "scan/model_files.h"
+#include "scan/scan_json.h"
+#include "scan/scan_session.h"
+#include "storage/files/atomic_write.h"
+#include "storage/measurement_store.h"
+
+namespace fm::test {
+namespace {
+
+using json = nlohmann::json;
+
+double T(double s) { return s * test_timeout_scale(); }
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The scan of a recording as `facemorph scan` takes it: the shared pipeline in-process.
+nlohmann::ordered_json in_process_scan(const fs::path& recording) {
+  auto shape = scan::load_shape_model(FM_SHAPE_MODEL_FILE);
+  auto face = scan::load_face_model(FM_FACE_MODEL_FILE);
+  auto src = ReplaySource::open(recording);
+  if (!shape || !face || !src) return {};
+  scan::ScanConfig cfg;
+  cfg.intrinsics = (*src)->info().intrinsics;
+  cfg.max_frames = 300;
+  scan::ScanSession s(cfg, scan::ScanModels{&shape->model, &face->model});
+  s.start();
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width * cfg.intrinsics.height));
+  for (;;) {
+    auto meta = (*src)->read(raw);
+    if (!meta || !*meta) break;
+    (void)s.push(raw, (**meta).time_s);
+  }
+  if (!s.build_surface()) return {};
+  const scan::ScanVerdict v = s.label_and_measure();
+  return scan::verdict_to_json(s.frame_summary(), v, cfg.measure);
+}
+
+DaemonOptions with_models(DaemonOptions o) {
+  o.settings.push_back(std::string("shape_model=") + FM_SHAPE_MODEL_FILE);
+  o.settings.push_back(std::string("pose_model=") + FM_FACE_MODEL_FILE);
+  return o;
+}
+
+TEST(Daemon, ScansStoresAndAnswersHistoryAcrossARestart) {
+  TempDir dir;
+  NotifyListener notify(dir.path() / "notify.sock");
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().root));
+  auto d = std::make_unique<Daemon>(o, &notify);
+  ASSERT_TRUE(d->wait_ready(T(30))) << d->log();
+  EXPECT_TRUE(notify.seen("STATUS=idle"));
+
+  Client c(o.socket);
+  ASSERT_TRUE(c.connected());
+  json r = c.call("status");
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_EQ(r["state"], "idle");
+  EXPECT_GT(r["memory"]["vm_rss_kib"].get<long long>(), 0);
+  EXPECT_GE(r["memory"]["vm_hwm_kib"].get<long long>(), r["memory"]["vm_rss_kib"].get<long long>());
+  r = c.call("user.add", {{"name", "Ann"}, {"sex", "f"}, {"birth_year", 1970}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  const long long ann = r["user_id"];
+  EXPECT_EQ(c.call("user.add", {{"name", "Ann"}})["error"]["code"], "conflict");
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+
+  // Scan 1: the person (1-person): stored, and exactly the in-process pipeline's result.
+  r = c.call("scan.start", {{"user", "Ann"}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  const long long attempt = r["attempt"];
+  EXPECT_EQ(c.call("scan.start", {{"user", ann}})["error"]["code"], "busy");
+  auto ev = c.event("scan", T(120));
+  ASSERT_TRUE(ev.has_value()) << d->log();
+  EXPECT_EQ((*ev)["attempt"], attempt);
+  ASSERT_EQ((*ev)["outcome"], "stored") << ev->dump() << d->log();
+  const json stored = (*ev)["scan"];
+  const nlohmann::ordered_json expected = in_process_scan(recordings().person);
+  ASSERT_TRUE(expected.contains("morpho_e")) << expected.dump();
+  for (auto it = expected.begin(); it != expected.end(); ++it) {
+    EXPECT_EQ(stored[it.key()], json(it.value())) << "key " << it.key();
+  }
+  // The mesh and landmark files exist and match their hashes.
+  const fs::path mesh = o.state_dir / "files" / (stored["mesh_sha256"].get<std::string>() + ".ply");
+  EXPECT_EQ(storage::sha256_hex(file_bytes(mesh)), stored["mesh_sha256"]);
+  EXPECT_EQ(c.call("scan.get", {{"scan", stored["id"]}})["scan"], stored);
+
+  // Scan 2: nobody there (2-nobody): refused with a reason, nothing measured.
+  r = c.call("scan.start", {{"user", ann}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  ev = c.event("scan", T(60));
+  ASSERT_TRUE(ev.has_value());
+  EXPECT_EQ((*ev)["outcome"], "refused");
+  EXPECT_EQ((*ev)["reason"], "no head in view in any of the 10 frames");
+  json h = c.call("history", {{"user", "Ann"}});
+  ASSERT_EQ(h["scans"].size(), 1u) << h.dump();
+  EXPECT_EQ(h["scans"][0]["morpho_e"], stored["morpho_e"]);
+  h = c.call("history", {{"user", ann}, {"attempts", true}});
+  ASSERT_EQ(h["scans"].size(), 2u);
+  EXPECT_EQ(h["scans"][1]["outcome"], "refused");
+  EXPECT_FALSE(h["scans"][1].contains("morpho_e"));
+  r = c.call("reference.add", {{"user", ann}, {"kind", "weight"}, {"value", 72.5}, {"unit", "kg"}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_EQ(c.call("reference.add", {{"user", ann}, {"kind", "weight"}, {"value", 72.5}, {"unit", "cm"}})["error"]["code"], "bad_request");
+  r = c.call("backup");
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_TRUE(fs::exists(r["path"].get<std::string>()));
+
+  EXPECT_EQ(d->terminate(T(30)), 0) << d->log();
+  EXPECT_TRUE(notify.wait_for("STOPPING=1", T(5)));
+
+  // The same state directory after a restart: everything is still there.
+  d = std::make_unique<Daemon>(o, &notify);
+  ASSERT_TRUE(d->wait_ready(T(30))) << d->log();
+  Client c2(o.socket);
+  h = c2.call("history", {{"user", "Ann"}});
+  ASSERT_EQ(h["scans"].size(), 1u) << h.dump();
+  EXPECT_EQ(h["scans"][0], stored);
+  ASSERT_EQ(h["references"].size(), 1u);
+  EXPECT_DOUBLE_EQ(h["references"][0]["value_si"].get<double>(), 72.5);
+  EXPECT_TRUE(c2.call("user.delete", {{"user", ann}}).value("ok", false));
+  EXPECT_FALSE(fs::exists(mesh));
+  EXPECT_EQ(c2.call("history", {{"user", ann}})["error"]["code"], "not_found");
+  EXPECT_EQ(d->terminate(T(30)), 0);
+}
+
+TEST(Daemon, CancelTimeoutAndStopEndAScanWithoutMeasurements) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody_long));
+  o.settings.push_back("replay_rate_hz=30");  // paced: the scan lasts long enough to cancel
+  o.settings.push_back("head_wait_s=1");
+  auto d = std::make_unique<Daemon>(o);
+  ASSERT_TRUE(d->wait_ready(T(30))) << d->log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Bo"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  const json cancel = c.call("scan.cancel");
+  EXPECT_TRUE(cancel.value("cancelled", false)) << cancel.dump();
+  auto ev = c.event("scan", T(30));
+  ASSERT_TRUE(ev.has_value());
+  EXPECT_EQ((*ev)["outcome"], "cancelled");
+  EXPECT_FALSE(c.call("scan.cancel").value("cancelled", true));  // nothing left to cancel
+
+  // Nobody for 1.5 s at 30 Hz, the head wait 1 s: a timeout.
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  ev = c.event("scan", T(30));
+  ASSERT_TRUE(ev.has_value());
+  EXPECT_EQ((*ev)["outcome"], "timeout") << ev->dump();
+  const json h = c.call("history", {{"user", u}, {"attempts", true}});
+  ASSERT_EQ(h["scans"].size(), 2u);
+  for (const json& s : h["scans"]) EXPECT_FALSE(s.contains("morpho_e"));
+  EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u);
+  EXPECT_EQ(d->terminate(T(30)), 0);
+}
+
+TEST(Daemon, SigtermDuringAScanStoresItWhollyOrNotAtAll) {
+  TempDir dir;
+  NotifyListener notify(dir.path() / "notify.sock");
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().person));
+  auto d = std::make_unique<Daemon>(o, &notify);
+  ASSERT_TRUE(d->wait_ready(T(30))) << d->log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Cy"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  // Stop while the worker processes (or, on a fast machine, just after).
+  for (;;) {
+    auto ev = c.event("state", T(60));
+    ASSERT_TRUE(ev.has_value()) << d->log();
+    if ((*ev)["state"] == "processing") break;
+  }
+  EXPECT_EQ(d->terminate(T(60)), 0) << d->log();
+  EXPECT_TRUE(notify.wait_for("STOPPING=1", T(5)));
+  // Whatever was stored is whole: every stored scan has its measurements and files.
+  storage::StoreConfig sc;
+  sc.state_dir = o.state_dir;
+  auto store = storage::MeasurementStore::open(sc);
+  ASSERT_TRUE(store.ok()) << store.error().message;
+  auto scans = store->list_scans(storage::UserId{u}, 0, std::numeric_limits<std::int64_t>::max(), false);
+  ASSERT_TRUE(scans.ok());
+  for (const storage::Scan& s : *scans) {
+    if (s.outcome == storage::ScanOutcome::kStored) {
+      EXPECT_TRUE(s.measurements.has_value());
+      EXPECT_FALSE(s.mesh_sha256.empty());
+    } else {
+      EXPECT_FALSE(s.measurements.has_value());
+      EXPECT_TRUE(s.mesh_sha256.empty());
+    }
+  }
+  auto files = store->verify_files();
+  EXPECT_TRUE(files.ok()) << files.error().message;
+}
+
+TEST(Daemon, RefusesToStartOnACorruptDatabaseAndKeepsIt) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  fs::create_directories(o.state_dir);
+  const std::string garbage(8192, 'x');
+  ASSERT_TRUE(write_file_atomic(o.state_dir / "facemorph.db", garbage).ok());
+  Daemon d(o);
+  EXPECT_EQ(d.wait_exit(T(30)), 3) << d.log();
+  EXPECT_NE(d.log().find("database"), std::string::npos) << d.log();
+  EXPECT_EQ(file_bytes(o.state_dir / "facemorph.db"), garbage);
+
+  DaemonOptions bad = o;
+  bad.state_dir = dir.path() / "state2";
+  bad.settings.push_back("no_such_key=1");
+  Daemon d2(bad);
+  EXPECT_EQ(d2.wait_exit(T(30)), 2) << d2.log();
+  DaemonOptions missing = test_daemon(dir.path(), recordings().nobody);
+  missing.state_dir = dir.path() / "state3";
+  missing.settings.push_back("shape_model=/nonexistent/model.fmssm");
+  Daemon d3(missing);
+  EXPECT_EQ(d3.wait_exit(T(30)), 4) << d3.log();
+}
+
+TEST(Daemon, MalformedRequestsAndHostileClientsGetErrorsAndDoNotStallOthers) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.settings.push_back("max_clients=4");
+  o.settings.push_back("client_idle_timeout_s=1");
+  o.settings.push_back("client_output_limit_bytes=65536");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  c.send_raw("this is not json\n");
+  EXPECT_EQ((*c.next(T(10)))["error"]["code"], "bad_request");
+  c.send_raw("{\"v\":1,\"id\":5,\"op\":\"format.disk\"}\n");
+  json r = *c.next(T(10));
+  EXPECT_EQ(r["error"]["code"], "unknown_op");
+  EXPECT_EQ(r["id"], 5);
+  c.send_raw("{\"v\":1,\"op\":\"user.get\",\"user\":[]}\n[]\n{\"v\":7,\"op\":\"status\"}\n");
+  EXPECT_EQ((*c.next(T(10)))["error"]["code"], "bad_request");
+  EXPECT_EQ((*c.next(T(10)))["error"]["code"], "bad_request");
+  EXPECT_EQ((*c.next(T(10)))["error"]["code"], "unsupported_version");
+  EXPECT_EQ(c.call("user.get", {{"user", 99}})["error"]["code"], "not_found");
+  EXPECT_TRUE(c.call("status").value("ok", false));  // the connection still works
+
+  {  // a line over 64 KiB: too_large, then closed
+    Client big(o.socket);
+    big.send_raw(std::string(70 * 1024, 'a'));
+    auto m = big.next(T(10));
+    ASSERT_TRUE(m.has_value());
+    EXPECT_EQ((*m)["error"]["code"], "too_large");
+    EXPECT_TRUE(big.closed_by_peer(T(5)));
+  }
+  {  // a client that sends and never reads: disconnected once 64 KiB of replies wait for it
+    Client slow(o.socket);
+    std::string many;
+    for (int i = 0; i < 2000; ++i) many += "{\"v\":1,\"op\":\"status\"}\n";
+    std::thread writer([&] {
+      for (int k = 0; k < 20; ++k) slow.send_raw(many);
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_TRUE(c.call("status", json::object(), T(10)).value("ok", false));  // others are answered meanwhile
+    writer.join();
+    EXPECT_TRUE(slow.closed_by_peer(T(10)));
+    EXPECT_NE(d.log().find("does not read its replies"), std::string::npos) << d.log();
+  }
+  EXPECT_TRUE(c.call("status", json::object(), T(10)).value("ok", false));
+  {  // max_clients = 4: c plus three more; the fifth is refused
+    Client a(o.socket), b(o.socket), e(o.socket);
+    ASSERT_TRUE(a.call("status").value("ok", false));
+    ASSERT_TRUE(b.call("status").value("ok", false));
+    ASSERT_TRUE(e.call("status").value("ok", false));
+    Client f(o.socket);
+    auto m = f.next(T(10));
+    ASSERT_TRUE(m.has_value());
+    EXPECT_EQ((*m)["error"]["code"], "busy");
+  }
+  // Idle for longer than client_idle_timeout_s: closed. (The four clients above may not all be
+  // gone yet: their slots free as the daemon sees them close.)
+  std::unique_ptr<Client> idle;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    idle = std::make_unique<Client>(o.socket);
+    if (idle->call("status").value("ok", false)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(idle->call("status").value("ok", false));
+  EXPECT_TRUE(idle->closed_by_peer(T(5)));
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+// Runs `body` in a child with the given uid and groups; returns what the child reports ("" = all
+// checks passed).
+std::string as_peer(uid_t uid, std::vector<gid_t> groups, const std::function<std::string()>& body) {
+  int p[2];
+  if (::pipe(p) != 0) return "pipe";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(p[0]);
+    std::string out;
+    const gid_t primary = groups.empty() ? static_cast<gid_t>(65534) : groups[0];
+    if (::setgroups(groups.size(), groups.data()) != 0 || ::setgid(primary) != 0 || ::setuid(uid) != 0) {
+      out = "cannot drop privileges";
+    } else {
+      out = body();
+    }
+    (void)!::write(p[1], out.data(), out.size());
+    ::_exit(0);
+  }
+  ::close(p[1]);
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(p[0], buf, sizeof buf)) > 0) out.append(buf, static_cast<std::size_t>(n));
+  ::close(p[0]);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return out;
+}
+
+std::string expect_code(const json& reply, const std::string& code, const std::string& what) {
+  const std::string got = reply.value("ok", false) ? "ok" : reply["error"].value("code", std::string("?"));
+  return got == code ? "" : what + ": expected " + code + ", got " + reply.dump() + "; ";
+}
+
+TEST(Daemon, PeersSeeAndDoOnlyWhatTheirGroupsAllow) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to run clients as other uids";
+  TempDir dir;
+  ::chmod(dir.path().c_str(), 0755);
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.settings.push_back("socket_mode=0666");  // the file lets everyone connect: the daemon decides
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  const fs::path sock = o.socket;
+  constexpr gid_t kUsers = 4242, kAdmins = 4343;
+  // uid 5001 enrols A1; uid 5002 (same group) must not see it.
+  EXPECT_EQ(as_peer(5001, {kUsers},
+                    [&] {
+                      Client c(sock);
+                      std::string e;
+                      const json r = c.call("user.add", {{"name", "A1"}});
+                      e += expect_code(r, "ok", "user.add");
+                      e += expect_code(c.call("user.list"), "ok", "user.list");
+                      if (c.call("user.list")["users"].size() != 1) e += "5001 sees other users; ";
+                      e += expect_code(c.call("user.add", {{"name", "A2"}, {"owner_uid", 0}}), "forbidden", "owner_uid");
+                      e += expect_code(c.call("backup"), "forbidden", "backup");
+                      e += expect_code(c.call("user.delete", {{"user", "A1"}}), "forbidden", "user.delete");
+                      return e;
+                    }),
+            "");
+  EXPECT_EQ(as_peer(5002, {kUsers},
+                    [&] {
+                      Client c(sock);
+                      std::string e;
+                      if (!c.call("user.list")["users"].empty()) e += "5002 sees 5001's user; ";
+                      e += expect_code(c.call("user.get", {{"user", "A1"}}), "not_found", "user.get");
+                      e += expect_code(c.call("history", {{"user", "A1"}}), "not_found", "history");
+                      e += expect_code(c.call("scan.start", {{"user", "A1"}}), "not_found", "scan.start");
+                      e += expect_code(c.call("reference.add", {{"user", "A1"}, {"kind", "weight"}, {"value", 70}, {"unit", "kg"}}),
+                                       "not_found", "reference.add");
+                      return e;
+                    }),
+            "");
+  EXPECT_EQ(as_peer(5003, {},
+                    [&] {
+                      Client c(sock);
+                      return expect_code(c.call("status"), "forbidden", "status") +
+                             expect_code(c.call("user.list"), "forbidden", "user.list");
+                    }),
+            "");
+  EXPECT_EQ(as_peer(5004, {kAdmins},
+                    [&] {
+                      Client c(sock);
+                      std::string e;
+                      if (c.call("user.list")["users"].size() != 1) e += "the admin does not see A1; ";
+                      e += expect_code(c.call("user.get", {{"user", "A1"}}), "ok", "admin user.get");
+                      return e;
+                    }),
+            "");
+  Client root(sock);
+  EXPECT_EQ(root.call("user.list")["users"].size(), 1u);
+  EXPECT_EQ(root.call("user.list")["users"][0]["owner_uid"], 5001);
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+TEST(Daemon, DefaultSocketIsForItsGroupOnlyAndTheWatchdogIsFed) {
+  TempDir dir;
+  NotifyListener notify(dir.path() / "notify.sock");
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.settings.push_back("socket_group=4242");
+  o.env["WATCHDOG_USEC"] = "400000";
+  Daemon d(o, &notify);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  struct stat st{};
+  ASSERT_EQ(::stat(o.socket.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0660u);
+  if (::geteuid() == 0) {
+    EXPECT_EQ(st.st_gid, 4242u);  // only root may chown to a group it is not in
+  }
+  EXPECT_TRUE(notify.wait_for("WATCHDOG=1", T(5)));
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+}  // namespace
+}  // namespace fm::test
