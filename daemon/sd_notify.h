@@ -22,7 +22,8 @@ class Notifier {
   ~Notifier();
 
   bool enabled() const noexcept { return fd_ >= 0; }
-  // Sends `state` ("READY=1\nSTATUS=idle"); false when disabled or the send failed.
+  // Sends `state` ("READY=1\nSTATUS=idle") without blocking; false when disabled or the send
+  // failed (a receiver whose queue is full loses the message rather than stalling us).
   bool notify(std::string_view state) const noexcept;
 
  private:

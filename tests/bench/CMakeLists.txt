@@ -11,3 +11,15 @@ target_compile_definitions(fm_bench_landmarks PRIVATE FM_SHAPE_MODEL_FILE="${PRO
 add_executable(fm_bench_pose bench_pose.cpp)
 target_link_libraries(fm_bench_pose PRIVATE fm_algo_pose fm_storage_files fm_sim benchmark::benchmark fm_warnings)
 target_compile_definitions(fm_bench_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+
+# The daemon's memory and latency over many scans (issue 15): a plain program, not Google Benchmark.
+if(FM_BUILD_DAEMON AND FM_BUILD_TOOLS)
+  add_executable(fm_bench_daemon bench_daemon.cpp ../daemon/daemon_harness.cpp)
+  target_link_libraries(fm_bench_daemon PRIVATE fm_tools_lib fm_drv_depth nlohmann_json::nlohmann_json fm_warnings)
+  target_compile_definitions(fm_bench_daemon PRIVATE
+    FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR=""
+    FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
+    FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+  target_include_directories(fm_bench_daemon PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  add_dependencies(fm_bench_daemon facemorphd)
+endif()

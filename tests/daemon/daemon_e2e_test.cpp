@@ -3,11 +3,14 @@
 // must equal what the shared pipeline gives in-process on the same recording.
 #include <grp.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -413,6 +416,36 @@ TEST(Daemon, DefaultSocketIsForItsGroupOnlyAndTheWatchdogIsFed) {
   }
   EXPECT_TRUE(notify.wait_for("WATCHDOG=1", T(5)));
   EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+// A notify receiver that never reads (its queue full after a datagram or two) must not stall
+// the loop: sd_notify messages are sent without blocking and dropped when they do not fit.
+TEST(Daemon, ANotifyReceiverThatDoesNotReadCannotStallTheLoop) {
+  TempDir dir;
+  const fs::path sink = dir.path() / "deaf.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  int tiny = 1;  // the kernel rounds it up to its minimum
+  ASSERT_EQ(::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &tiny, sizeof tiny), 0);
+  sockaddr_un sa{};
+  sa.sun_family = AF_UNIX;
+  std::strncpy(sa.sun_path, sink.c_str(), sizeof sa.sun_path - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa), 0);
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.env["NOTIFY_SOCKET"] = sink.string();
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Di"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  // Each scan changes the state (and STATUS=) three or four times; the kernel queues at most
+  // net.unix.max_dgram_qlen (10 by default) datagrams for a receiver, so 8 scans overflow it.
+  for (int k = 0; k < 8; ++k) {
+    ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+    ASSERT_TRUE(c.event("scan", T(30)).has_value()) << d.log();
+  }
+  EXPECT_TRUE(c.call("status", json::object(), T(5)).value("ok", false));
+  EXPECT_EQ(d.terminate(T(30)), 0);
+  ::close(fd);
 }
 
 }  // namespace
