@@ -8,7 +8,7 @@ CMAKE_ARGS ?=
 
 HOST_PKGS := cmake g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
              libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin \
-             libsqlite3-dev
+             libsqlite3-dev systemd
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
@@ -47,8 +47,11 @@ build-asan: deps
 	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
 	cmake --build $(ASAN_DIR) -j$(JOBS)
 
-demo: build
-	$(BUILD_DIR)/tools/facemorph demo
+# The appliance end to end (tools/demo.sh): only the three programs it needs are built.
+demo: deps
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+	cmake --build $(BUILD_DIR) -j$(JOBS) --target facemorph facemorphd facemorphctl
+	bash tools/demo.sh $(BUILD_DIR) demo-out
 
 test-host: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS)
