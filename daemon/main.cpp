@@ -256,8 +256,13 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", FM_VERSION);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::Success& e) {  // --version
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    std::fprintf(stderr, "<3>facemorphd: %s (see --help)\n", e.what());
+    return 2;
   }
   (void)foreground;
   DaemonConfig cfg;

@@ -19,3 +19,9 @@ set_tests_properties(cli.landmarks PROPERTIES LABELS tools COST 115)
 add_test(NAME cli.pose COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_pose_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.pose PROPERTIES LABELS tools COST 90)
+if(FM_BUILD_DAEMON)
+  add_test(NAME cli.facemorphctl COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_facemorphctl_test.sh
+           $<TARGET_FILE:facemorph> $<TARGET_FILE:facemorphd> $<TARGET_FILE:facemorphctl>)
+  set_tests_properties(cli.facemorphctl PROPERTIES LABELS tools)
+  fm_no_qemu(cli.facemorphctl NO_QEMU "a thin client of the protocol, which fm_test_daemon and fm_test_daemon_e2e run under qemu (the daemon included)")
+endif()
