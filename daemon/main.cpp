@@ -8,6 +8,7 @@
 // socket path in use by a running daemon).
 #include <fcntl.h>
 #include <grp.h>
+#include <malloc.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -160,6 +161,10 @@ scan::ScanConfig scan_config(const DaemonConfig& cfg, const SensorInfo& sensor) 
 
 int run(const DaemonConfig& cfg) {
   configure_log(LogConfig{parse_level(cfg.log_level)});
+  // Fixed memory over months of scans: a scan's large post-capture temporaries (the closed
+  // mesh's topology in trim, the fit's grids) are mapped and unmapped whole (a fixed mmap
+  // threshold turns off glibc's raising of it, which would keep them in the heap, fragmenting).
+  (void)::mallopt(M_MMAP_THRESHOLD, 256 * 1024);
   auto signals = must(SignalFd::create(), kExitInternal, "signals");  // before any thread
   const Notifier notifier = Notifier::from_environment();
   log(LogLevel::kInfo, "facemorphd %s starting: sensor %s, state %s", FM_VERSION, cfg.sensor.c_str(), cfg.state_dir.c_str());

@@ -1,5 +1,7 @@
 #include "daemon/worker.h"
 
+#include <malloc.h>
+
 #include <chrono>
 
 #include "daemon/log.h"
@@ -155,6 +157,12 @@ void Worker::on_frame(const Command& c) {
 }
 
 void Worker::finish(bool end_of_stream) {
+  finish_scan(end_of_stream);
+  // The scan's freed temporaries go back to the system, so that months of scans do not creep.
+  (void)::malloc_trim(0);
+}
+
+void Worker::finish_scan(bool end_of_stream) {
   capturing_ = false;
   if (stopping()) return stop(static_cast<StopReason>(stop_why_.load()));
   const auto t0 = Clock::now();

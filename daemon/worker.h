@@ -115,6 +115,7 @@ class Worker {
   void run();
   void on_frame(const Command& c);
   void finish(bool end_of_stream);
+  void finish_scan(bool end_of_stream);
   void stop(StopReason why);
   void record_attempt(storage::ScanOutcome outcome, const std::string& reason, double after_ms);
   bool stopping() const noexcept;

@@ -174,6 +174,7 @@ Result<SurfaceReport> ScanSession::build_surface() {
   rep.points = points_.size();
   const auto t_poisson = Clock::now();
   auto stats = poisson_.reconstruct(points_, normals_, {}, closed_);
+  poisson_.release_grids();  // idle until the next scan: not resident during trim, fit, measurements
   if (!stats) return std::move(stats).error();
   rep.poisson_ms = ms_since(t_poisson);
   const auto t_trim = Clock::now();

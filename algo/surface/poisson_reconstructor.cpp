@@ -1,5 +1,10 @@
 #include "algo/surface/poisson_reconstructor.h"
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#include <unistd.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -342,6 +347,21 @@ Result<PoissonStats> PoissonReconstructor::reconstruct(std::span<const Vec3> poi
   stats.origin = origin_;
   stats.iso = iso_;
   return stats;
+}
+
+void PoissonReconstructor::release_grids() noexcept {
+#if defined(__linux__)
+  const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  for (Level& lv : levels_) {
+    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) {
+      // Whole pages inside the vector's storage only (the allocator's bookkeeping around it stays).
+      const auto begin = reinterpret_cast<std::uintptr_t>(v->data());
+      const std::uintptr_t end = begin + v->capacity() * sizeof(float);
+      const std::uintptr_t first = (begin + page - 1) / page * page, last = end / page * page;
+      if (last > first) (void)::madvise(reinterpret_cast<void*>(first), last - first, MADV_DONTNEED);
+    }
+  }
+#endif
 }
 
 ScalarGridView PoissonReconstructor::implicit_function() const {

@@ -74,8 +74,15 @@ class PoissonReconstructor {
   Result<PoissonStats> reconstruct(std::span<const Vec3> points, std::span<const Vec3> normals,
                                    std::span<const double> weights, TriMesh& out);
 
-  // The finest implicit function of the last call (valid until the next call).
+  // The finest implicit function of the last call (valid until the next call or release_grids()).
   ScalarGridView implicit_function() const;
+
+  // Hands the grids' physical pages back to the system (madvise MADV_DONTNEED) while keeping
+  // the allocation: the next reconstruct() refills them with no allocation, the kernel giving
+  // zero pages on first touch. For a caller that holds the reconstructor between scans and has
+  // other work after it (the scan's trim, fit and measurements: the grids are about 22 MB of
+  // the scan's peak). The grid values are discarded. Linux; elsewhere a no-op.
+  void release_grids() noexcept;
 
  private:
   struct Level {
