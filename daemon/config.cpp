@@ -109,6 +109,7 @@ const std::vector<Key>& keys() {
                    return {};
                  },
                  [](const DaemonConfig& c) { return c.sensor; }});
+    v.push_back(text_key("intrinsics", &DaemonConfig::intrinsics));
     v.push_back(text_key("state_dir", &DaemonConfig::state_dir, false));
     v.push_back(text_key("socket", &DaemonConfig::socket, false));
     v.push_back({"socket_mode",

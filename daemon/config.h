@@ -18,6 +18,7 @@ inline constexpr const char* kDefaultConfigPath = "/etc/facemorph/facemorphd.con
 
 struct DaemonConfig {
   std::string sensor = "auto";                        // replay:DIR | freenect[:SERIAL] | openni2[:URI] | auto
+  std::string intrinsics;                             // "" = the recording's or the defaults; else a calibration file
   std::string state_dir = "/var/lib/facemorph";       // database, meshes, backups
   std::string socket = "/run/facemorph/facemorphd.sock";
   std::uint32_t socket_mode = 0660;

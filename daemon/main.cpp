@@ -195,7 +195,10 @@ int run(const DaemonConfig& cfg) {
   if (report.orphans_removed > 0) log(LogLevel::kNotice, "removed %d orphan file(s) of an interrupted scan", report.orphans_removed);
   auto worker_store = must(storage::MeasurementStore::open(store_cfg), kExitResource, "database (worker)");
 
-  auto sensor = must(SensorManager::open(cfg.sensor), kExitResource, "sensor");
+  auto sensor = must(SensorManager::open(cfg.sensor, cfg.intrinsics), kExitResource, "sensor");
+  if (sensor.info().intrinsics_source == "defaults") {
+    log(LogLevel::kNotice, "the sensor's recording has no facemorph.json: Kinect v1 default intrinsics (set intrinsics = FILE for a calibrated sensor)");
+  }
   bool own_socket = false;  // bound here (not passed by systemd): removed at exit
   const int listen_fd = must(open_listen_socket(cfg, own_socket), kExitResource, "socket");
 

@@ -19,9 +19,14 @@ bool same_format(const SensorInfo& a, const SensorInfo& b) {
 
 }  // namespace
 
-Result<SensorManager> SensorManager::open(const std::string& spec) {
+Result<SensorManager> SensorManager::open(const std::string& spec, const std::string& intrinsics_file) {
   SensorManager m;
   m.spec_ = spec;
+  if (!intrinsics_file.empty()) {
+    auto K = read_intrinsics_file(intrinsics_file);
+    if (!K) return std::move(K).error();
+    m.replay_.intrinsics = *K;
+  }
   if (!spec.starts_with("replay:")) {
     return make_error(ErrorCode::kUnsupported, "sensor '" + spec +
                                                    "': the live drivers (freenect, openni2, auto) are not in this build yet "
@@ -40,7 +45,7 @@ Result<SensorManager> SensorManager::open(const std::string& spec) {
   if (m.recordings_.empty()) {
     return make_error(ErrorCode::kNotFound, "sensor '" + spec + "': no recording there (neither INDEX.txt nor */INDEX.txt)");
   }
-  auto first = ReplaySource::open(m.recordings_.front());
+  auto first = ReplaySource::open(m.recordings_.front(), m.replay_);
   if (!first) return std::move(first).error();
   m.info_ = (*first)->info();
   return m;
@@ -50,7 +55,7 @@ Result<DepthSource*> SensorManager::begin_scan() {
   current_.reset();
   const fs::path& dir = recordings_[next_];
   next_ = (next_ + 1) % recordings_.size();
-  auto src = ReplaySource::open(dir);
+  auto src = ReplaySource::open(dir, replay_);
   if (!src) return std::move(src).error();
   if (!same_format((*src)->info(), info_)) {
     return make_error(ErrorCode::kInvalidArgument, "recording " + dir.string() +

@@ -15,13 +15,15 @@
 
 #include "algo/core/result.h"
 #include "drivers/depth/depth_source.h"
+#include "drivers/depth/fakenect_recording.h"
 
 namespace fm::daemon {
 
 class SensorManager {
  public:
   // Checks the spec and reads the first recording's format (for the buffers' sizes).
-  static Result<SensorManager> open(const std::string& spec);
+  // intrinsics_file: a calibrated sensor's ("" = the recording's own or the defaults).
+  static Result<SensorManager> open(const std::string& spec, const std::string& intrinsics_file = {});
 
   // The format every scan's frames have.
   const SensorInfo& info() const noexcept { return info_; }
@@ -37,6 +39,7 @@ class SensorManager {
   std::vector<std::filesystem::path> recordings_;
   std::size_t next_ = 0;
   SensorInfo info_;
+  ReplayOptions replay_;
   std::unique_ptr<DepthSource> current_;
 };
 

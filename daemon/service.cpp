@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -548,7 +549,12 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
                  {"fy", si.intrinsics.fy},
                  {"cx", si.intrinsics.cx},
                  {"cy", si.intrinsics.cy},
-                 {"intrinsics_source", "recording"}};
+                 {"intrinsics_source", si.intrinsics_source}};
+  if (si.gravity_cam) {
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    const Vec3& g = *si.gravity_cam;
+    j["sensor"]["tilt_deg"] = {{"pitch", std::atan2(-g.z(), g.y()) * kDeg}, {"roll", std::atan2(g.x(), g.y()) * kDeg}};
+  }
   if (scan_) {
     ojson s{{"attempt", scan_->job.attempt}, {"frames_read", scan_->frames_read}, {"frames_dropped", scan_->frames_dropped}};
     if (c.role == Role::kAdmin || c.uid == scan_->owner_uid) s["user_id"] = scan_->job.user.value;

@@ -119,7 +119,7 @@ void Worker::run() {
       case CmdType::kBegin:
         job_ = std::move(c.job);
         stop_requested_.store(false, std::memory_order_release);
-        session_.start();
+        session_.start(job_->sensor.gravity_cam);
         capturing_ = true;
         break;
       case CmdType::kFrame:

@@ -14,6 +14,16 @@ using Clock = std::chrono::steady_clock;
 double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 double ms_since(Clock::time_point t0) { return ms_between(t0, Clock::now()); }
 
+// The head frame is diag(1, -1, -1) of the first fused frame's camera (recon::Reconstructor):
+// gravity there is g_h = diag(1, -1, -1) g_cam; the smallest rotation taking it to -y makes the
+// mesh's +y up (a pure pitch for a sensor tilted up or down, no yaw).
+void level_by_gravity(const Vec3& gravity_cam, std::vector<Vec3>& points, std::vector<Vec3>& normals) {
+  const Vec3 g_h(gravity_cam.x(), -gravity_cam.y(), -gravity_cam.z());
+  const Eigen::Matrix3d R = Eigen::Quaterniond::FromTwoVectors(g_h.normalized(), Vec3(0.0, -1.0, 0.0)).toRotationMatrix();
+  for (Vec3& p : points) p = R * p;
+  for (Vec3& n : normals) n = R * n;
+}
+
 ScanConfig complete(ScanConfig cfg) {
   cfg.recon.intrinsics = cfg.intrinsics;
   cfg.recon.preprocess.encoding = cfg.encoding;
@@ -73,7 +83,8 @@ ScanSession::ScanSession(const ScanConfig& cfg, const ScanModels& models)
 
 ScanSession::~ScanSession() = default;
 
-void ScanSession::start() noexcept {
+void ScanSession::start(std::optional<Vec3> gravity_cam) noexcept {
+  gravity_cam_ = gravity_cam;
   rec_.reset();
   if (tracker_) tracker_->reset();
   records_.clear();
@@ -167,6 +178,7 @@ Result<SurfaceReport> ScanSession::build_surface() {
     return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(frames_pushed()) + " frames");
   }
   rec_.extract_points(points_, normals_);
+  if (gravity_cam_) level_by_gravity(*gravity_cam_, points_, normals_);
   if (points_.size() < 1000) {
     return make_error(ErrorCode::kNumerical, "too little surface was fused (" + std::to_string(points_.size()) + " points)");
   }

@@ -141,7 +141,10 @@ class ScanSession {
   ScanSession& operator=(const ScanSession&) = delete;
 
   // Starts a new scan in place (no allocation): the volume, tracker, records and timings reset.
-  void start() noexcept;
+  // gravity_cam: the sensor's gravity (unit vector, camera frame: x right, y down, z forward)
+  // from its accelerometer, if it has one: the mesh is then levelled, its +y up by gravity
+  // rather than by the sensor's own tilt (the person's head pitch stays in the mesh).
+  void start(std::optional<Vec3> gravity_cam = std::nullopt) noexcept;
 
   // One frame (width*height samples of the configured encoding), time_s its time stamp
   // (seconds, increasing). Returns its record. Once max_frames frames were pushed, further
@@ -167,7 +170,8 @@ class ScanSession {
   // be made clean; the errors of the stages.
   Result<SurfaceReport> build_surface();
   // The mesh of the last successful build_surface() (head frame: +y up, +z out of the face,
-  // metres; see recon::Reconstructor on the sensor tilt). Empty before.
+  // metres; levelled by gravity when start() had it, else with the sensor's tilt kept, see
+  // recon::Reconstructor). Empty before.
   const TriMesh& mesh() const noexcept { return mesh_; }
   TriMesh& mesh() noexcept { return mesh_; }
 
@@ -191,6 +195,7 @@ class ScanSession {
   FrameRecord ignored_;
   std::vector<Vec3> points_, normals_;
   TriMesh closed_, mesh_;
+  std::optional<Vec3> gravity_cam_;
   double prev_time_s_ = 0.0;
   int fused_ = 0, first_fused_ = -1, first_head_ = -1, world_frame_ = -1;
   Eigen::Isometry3d T_cam_head0_ = Eigen::Isometry3d::Identity();

@@ -8,8 +8,7 @@
 #include "storage/files/atomic_write.h"
 #include "tools/commands.h"
 #include "scan/model_files.h"
-#include "scan/scan_json.h"
-#include "scan/scan_trust.h"
+#include "tools/pipeline_steps.h"
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
@@ -18,6 +17,7 @@ namespace {
 struct PoseOptions {
   std::string dir, profile_json, model, ssm_model, frames_csv;
   bool json = false;
+  RecordingOptions recording;
 };
 
 int fail(const std::string& what, int status) {
@@ -37,8 +37,10 @@ int run_pose(const PoseOptions& o) {
     model = std::move(face->model);
   }
   if (!model) return fail(model.error().message, kExitBadInput);
+  auto replay = replay_options(o.recording);
+  if (!replay) return fail(replay.error().message, kExitBadInput);
   std::string csv;
-  auto run = run_pose_recording(o.dir, *model, o.frames_csv.empty() ? nullptr : &csv);
+  auto run = run_pose_recording(o.dir, *model, o.frames_csv.empty() ? nullptr : &csv, *replay);
   if (!run) return fail(run.error().message, kExitBadInput);
   if (o.json) {
     std::printf("%s\n", run->report.dump(2).c_str());
@@ -65,6 +67,7 @@ void add_pose_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--model", o->model, "generic face model (.fmhm, facemorph pose-model-build; default head_model.fmhm)");
   sub->add_option("--frames-csv", o->frames_csv, "write per-frame results (found, state, trusted, fit quality, pose, mask size)");
   sub->add_option("--ssm-model", o->ssm_model, "use this face shape model's mean (.fmssm) as the generic face instead");
+  add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_pose(*o); }; });
 }
 

@@ -17,6 +17,7 @@ namespace {
 struct ReconstructOptions {
   std::string dir, out, profile_json, frames_csv;
   HeadFinderOptions head;
+  RecordingOptions recording;
 };
 
 int fail(const std::string& what, int status) {
@@ -27,8 +28,10 @@ int fail(const std::string& what, int status) {
 int run_reconstruct(const ReconstructOptions& o) {
   auto model = head_finder_model(o.head);
   if (!model) return fail(model.error().message, kExitBadInput);
+  auto replay = replay_options(o.recording);
+  if (!replay) return fail(replay.error().message, kExitBadInput);
   std::string csv;
-  auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr, o.frames_csv.empty() ? nullptr : &csv);
+  auto run = reconstruct_recording(o.dir, *model ? &**model : nullptr, o.frames_csv.empty() ? nullptr : &csv, nullptr, *replay);
   // The per-frame states also when the mesh fails (they tell why); none if the recording did not open.
   if (!o.frames_csv.empty() && !csv.empty()) {
     if (auto s = write_file_atomic(o.frames_csv, csv); !s) return fail(s.error().message, kExitBadInput);
@@ -46,11 +49,12 @@ int run_reconstruct(const ReconstructOptions& o) {
 void add_reconstruct_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<ReconstructOptions>();
   CLI::App* sub = app.add_subcommand("reconstruct", "face and neck mesh from a depth recording");
-  sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
+  sub->add_option("dir", o->dir, "recording directory (fakenect format; our facemorph.json sidecar is optional)")->required();
   sub->add_option("--out", o->out, "output mesh (PLY, metres, head frame)")->required();
   sub->add_option("--profile-json", o->profile_json, "write frame counts, stage timings and peak memory");
   sub->add_option("--frames-csv", o->frames_csv, "write per-frame states (head found, trusted, fused, tracking quality, re-seeded)");
   add_head_finder_options(*sub, o->head);
+  add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_reconstruct(*o); }; });
 }
 

@@ -24,6 +24,7 @@ namespace {
 struct ScanOptions {
   std::string dir, mesh_out, landmarks_out, profile_json, model;
   HeadFinderOptions head;
+  RecordingOptions recording;
   bool json = false;
 };
 
@@ -43,7 +44,9 @@ int run_scan(const ScanOptions& o) {
   if (!model) return fail(model.error().message, kExitBadInput);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);
-  auto run = reconstruct_recording(o.dir, *face ? &**face : nullptr, nullptr, &model->model);
+  auto replay = replay_options(o.recording);
+  if (!replay) return fail(replay.error().message, kExitBadInput);
+  auto run = reconstruct_recording(o.dir, *face ? &**face : nullptr, nullptr, &model->model, *replay);
   if (!run) return fail(run.error().message, reconstruction_exit_status(run.error()));
   if (!o.mesh_out.empty()) {
     if (auto s = write_ply(o.mesh_out, run->mesh()); !s) return fail(s.error().message, kExitBadInput);
@@ -80,13 +83,14 @@ int run_scan(const ScanOptions& o) {
 void add_scan_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<ScanOptions>();
   CLI::App* sub = app.add_subcommand("scan", "recording in, four measurements out: reconstruct, label, measure");
-  sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();
+  sub->add_option("dir", o->dir, "recording directory (fakenect format; our facemorph.json sidecar is optional)")->required();
   sub->add_option("--mesh-out", o->mesh_out, "write the reconstructed mesh (PLY)");
   sub->add_option("--landmarks-out", o->landmarks_out, "write the automatic landmarks (JSON)");
   sub->add_option("--profile-json", o->profile_json, "write frame counts and stage timings");
   sub->add_option("--model", o->model, std::string("shape model file (default: $") + scan::kShapeModelEnv + ", then next to the binary)");
   sub->add_flag("--json", o->json, "print one JSON object: the keys of features --json, plus landmarks_fitted and quality");
   add_head_finder_options(*sub, o->head);
+  add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_scan(*o); }; });
 }
 

@@ -25,6 +25,9 @@ struct SimulateOptions {
   std::string scene = "clean";
   std::string hand_frames;  // "A:B", empty = none (room: 60:70)
   bool labels = false;
+  std::string format = "facemorph", groundtruth_out;
+  bool accel = false;
+  int rgb_every = 6;
 };
 
 // "A:B" with 0 <= A <= B, else the one-line reason.
@@ -60,6 +63,10 @@ int run_simulate(const SimulateOptions& o) {
   spec.noise = o.noise;
   spec.background = o.background;
   spec.preview_png = o.preview_png;
+  spec.format = o.format;
+  spec.accel = o.accel;
+  spec.rgb_every = o.rgb_every;
+  spec.groundtruth_dir = o.groundtruth_out;
   auto frames = write_simulated_recording(*head, spec, o.out_dir);
   if (!frames) return fail(frames.error().message, kExitBadInput);
   std::printf("facemorph simulate: %d frames of %s written to %s\n", *frames, head->description.c_str(), o.out_dir.c_str());
@@ -100,6 +107,17 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
   sub->add_flag("--labels", o->labels,
                 "write groundtruth/labels/NNNN.pgm (P5, per pixel 0 background, 1 face, 2 neck, 3 hair, 4 torso, "
                 "5 other) and groundtruth/frames.csv (frame,head_visible,hand_visible); on with any clutter");
+  sub->add_option("--format", o->format,
+                  "facemorph (sidecar facemorph.json, ground truth in DIR/groundtruth) or fakenect-record (exactly what "
+                  "libfreenect's fakenect-record writes: no sidecar, accelerometer dumps and RGB frames interleaved)")
+      ->check(CLI::IsMember({"facemorph", "fakenect-record"}))
+      ->capture_default_str();
+  sub->add_flag("--accel", o->accel, "facemorph format: also write the accelerometer dumps (a-files) fakenect-record writes");
+  sub->add_option("--rgb-every", o->rgb_every, "fakenect-record: an RGB frame every N depth frames (0 = none)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  sub->add_option("--groundtruth-out", o->groundtruth_out,
+                  "fakenect-record: write the ground truth (head.ply, landmarks.json, poses.csv) here, outside the recording");
   sub->callback([o, &chosen] { chosen = [o] { return run_simulate(*o); }; });
 }
 

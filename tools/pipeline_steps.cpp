@@ -40,23 +40,32 @@ std::string poses_csv(const sim::Trajectory& tr) {
   return out;
 }
 
-Status write_groundtruth(const std::filesystem::path& dir, const HeadModel& head, const sim::Trajectory& tr) {
+// The ground truth (head.ply, landmarks.json, poses.csv) into `gt` (DIR/groundtruth for our format).
+Status write_groundtruth(const std::filesystem::path& gt, const HeadModel& head, const sim::Trajectory& tr) {
   std::error_code ec;
-  std::filesystem::create_directories(dir / "groundtruth", ec);
-  if (ec) return make_error(ErrorCode::kIo, "cannot create " + (dir / "groundtruth").string() + ": " + ec.message());
-  if (auto s = write_ply(dir / "groundtruth/head.ply", head.mesh); !s) return s;
-  if (auto s = write_landmarks_json(dir / "groundtruth/landmarks.json", head.landmarks); !s) return s;
-  return write_file_atomic(dir / "groundtruth/poses.csv", poses_csv(tr));
+  std::filesystem::create_directories(gt, ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot create " + gt.string() + ": " + ec.message());
+  if (auto s = write_ply(gt / "head.ply", head.mesh); !s) return s;
+  if (auto s = write_landmarks_json(gt / "landmarks.json", head.landmarks); !s) return s;
+  return write_file_atomic(gt / "poses.csv", poses_csv(tr));
+}
+
+// An RGB frame for fakenect-record's r- files: the depth preview in grey (the simulator has no
+// colour camera; nothing reads these but a viewer).
+void rgb_of_depth(std::span<const std::uint16_t> raw, std::vector<std::uint8_t>& rgb) {
+  const auto grey = sim::depth_preview(raw, 0.5, 2.5);
+  rgb.resize(3 * grey.size());
+  for (std::size_t i = 0; i < grey.size(); ++i) rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = grey[i];
 }
 
 // groundtruth/labels/NNNN.pgm: 8-bit binary PGM (maxval 255), one sim::PixelLabel value per pixel.
-Status write_label_image(const std::filesystem::path& dir, int frame, std::span<const sim::PixelLabel> labels,
+Status write_label_image(const std::filesystem::path& gt, int frame, std::span<const sim::PixelLabel> labels,
                          const Intrinsics& intr, std::string& buffer) {
   char name[32];
   std::snprintf(name, sizeof name, "%04d.pgm", frame);
   buffer = "P5\n" + std::to_string(intr.width) + " " + std::to_string(intr.height) + "\n255\n";
   for (const sim::PixelLabel l : labels) buffer.push_back(static_cast<char>(l));
-  return write_file_atomic(dir / "groundtruth" / "labels" / name, buffer);
+  return write_file_atomic(gt / "labels" / name, buffer);
 }
 
 std::string frames_csv(const sim::AcquisitionParams& acq) {
@@ -132,27 +141,55 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
         "P5 8-bit, one value per pixel: 0 background/wall, 1 face, 2 neck, 3 hair, 4 torso, 5 other object";
     extra["groundtruth"]["frames"] = "groundtruth/frames.csv";
   }
+  const bool record_format = spec.format == "fakenect-record";
+  if (!record_format && spec.format != "facemorph") return make_error(ErrorCode::kInvalidArgument, "--format: facemorph or fakenect-record");
+  if (!record_format && !spec.groundtruth_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--groundtruth-out is for --format fakenect-record (ours keeps it in DIR/groundtruth)");
+  }
+  if (record_format && labels && spec.groundtruth_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "labels and clutter need --groundtruth-out with --format fakenect-record");
+  }
+  const std::filesystem::path gt = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
+                                   : record_format             ? std::filesystem::path()
+                                                               : dir / "groundtruth";
   RecordingSidecar sidecar;
   sidecar.intrinsics = kinect.intrinsics;
   sidecar.sidecar_json_extra = extra.dump();
+  sidecar.write = !record_format;
   auto writer = FakenectWriter::create(dir, sidecar);
   if (!writer) return std::move(writer).error();
-  if (auto s = write_groundtruth(dir, head, renderer.trajectory()); !s) return std::move(s).error();
+  if (!gt.empty()) {
+    if (auto s = write_groundtruth(gt, head, renderer.trajectory()); !s) return std::move(s).error();
+  }
+  // Gravity as the fixed sensor's accelerometer sees it (the head's frame has +y up).
+  const std::array<std::int16_t, 3> accel =
+      kinect_accel_counts(renderer.trajectory().T_cam_world.linear() * Vec3(0.0, -1.0, 0.0));
+  // fakenect-record's time stamps are the wall clock (gettimeofday); a fixed start keeps the bytes reproducible.
+  const double t0 = record_format ? 1765900000.0 : 0.0;
+  std::vector<std::uint8_t> rgb;
   std::string label_bytes;
   if (labels) {
     std::error_code ec;
-    std::filesystem::create_directories(dir / "groundtruth" / "labels", ec);
-    if (ec) return make_error(ErrorCode::kIo, "cannot create " + (dir / "groundtruth" / "labels").string() + ": " + ec.message());
-    if (auto s = write_file_atomic(dir / "groundtruth" / "frames.csv", frames_csv(acq)); !s) return std::move(s).error();
+    std::filesystem::create_directories(gt / "labels", ec);
+    if (ec) return make_error(ErrorCode::kIo, "cannot create " + (gt / "labels").string() + ": " + ec.message());
+    if (auto s = write_file_atomic(gt / "frames.csv", frames_csv(acq)); !s) return std::move(s).error();
   }
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) *
                                  static_cast<std::size_t>(kinect.intrinsics.height));
   for (int i = 0; i < renderer.num_frames(); ++i) {
     renderer.render(i, raw);
-    const double t = renderer.trajectory().time_s[static_cast<std::size_t>(i)];
-    if (auto s = writer->write_depth(raw, t, static_cast<std::uint32_t>(i) * 2000000u); !s) return std::move(s).error();
+    const double t = t0 + renderer.trajectory().time_s[static_cast<std::size_t>(i)];
+    const auto ts = static_cast<std::uint32_t>(i) * 2000000u;
+    if (auto s = writer->write_depth(raw, t, ts); !s) return std::move(s).error();
+    if (record_format || spec.accel) {
+      if (auto s = writer->write_accel(accel, t + 0.001, ts); !s) return std::move(s).error();
+    }
+    if (record_format && spec.rgb_every > 0 && i % spec.rgb_every == 0) {
+      rgb_of_depth(raw, rgb);
+      if (auto s = writer->write_rgb(rgb, t + 0.012, ts + 700000u); !s) return std::move(s).error();
+    }
     if (labels) {
-      if (auto s = write_label_image(dir, i, renderer.labels(), kinect.intrinsics, label_bytes); !s) return std::move(s).error();
+      if (auto s = write_label_image(gt, i, renderer.labels(), kinect.intrinsics, label_bytes); !s) return std::move(s).error();
     }
     if (i == 0 && !spec.preview_png.empty()) {
       const auto img = sim::depth_preview(raw, 0.5, 2.5);
@@ -258,12 +295,60 @@ nlohmann::ordered_json scan_pose_errors(const std::vector<Eigen::Isometry3d>& tr
 
 }  // namespace
 
+void add_recording_options(CLI::App& sub, RecordingOptions& o) {
+  sub.add_option("--intrinsics", o.intrinsics,
+                 "a calibrated sensor's intrinsics (JSON: fx, fy, cx, cy, width, height); default: the recording's "
+                 "facemorph.json, else the Kinect v1 defaults");
+}
+
+Result<ReplayOptions> replay_options(const RecordingOptions& o) {
+  ReplayOptions r;
+  if (o.intrinsics.empty()) return r;
+  auto K = read_intrinsics_file(o.intrinsics);
+  if (!K) return std::move(K).error();
+  r.intrinsics = *K;
+  return r;
+}
+
+std::string recording_notice(const ReplayReport& r, const Intrinsics& K) {
+  if (r.has_sidecar || r.intrinsics_source == "given") return {};
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "notice: no facemorph.json in the recording: Kinect v1 default intrinsics (fx = fy = %.3f, cx = %.1f, cy = %.1f); "
+                "give --intrinsics FILE for a calibrated sensor",
+                K.fx, K.cx, K.cy);
+  return buf;
+}
+
+nlohmann::ordered_json recording_report_json(const ReplayReport& r, const SensorInfo& info) {
+  nlohmann::ordered_json j;
+  j["sidecar"] = r.has_sidecar;
+  j["intrinsics_source"] = r.intrinsics_source;
+  j["listed"] = {{"depth", r.depth_listed}, {"rgb", r.rgb_listed}, {"accel", r.accel_listed}, {"other", r.other_listed}};
+  j["skipped"] = {{"missing", r.skipped_missing},       {"truncated", r.skipped_truncated},
+                  {"duplicate", r.skipped_duplicate},   {"out_of_order", r.skipped_out_of_order},
+                  {"unreadable", r.skipped_unreadable}};
+  j["gaps"] = r.gaps;
+  j["frames_lost_in_gaps"] = r.frames_lost_in_gaps;
+  j["accel_samples"] = r.accel_samples;
+  if (info.gravity_cam) {
+    const Vec3& g = *info.gravity_cam;
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    // Sensor tilt from gravity (camera x right, y down, z forward): pitch > 0 looks up.
+    j["sensor_pitch_deg"] = std::atan2(-g.z(), g.y()) * kDeg;
+    j["sensor_roll_deg"] = std::atan2(g.x(), g.y()) * kDeg;
+  }
+  return j;
+}
+
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model,
-                                                std::string* frames_csv, const ssm::ShapeModel* shape_model) {
+                                                std::string* frames_csv, const ssm::ShapeModel* shape_model,
+                                                const ReplayOptions& replay) {
   const auto t_start = Clock::now();
-  auto src = ReplaySource::open(dir);
+  auto src = ReplaySource::open(dir, replay);
   if (!src) return std::move(src).error();
-  auto true_poses = read_true_poses(dir, (*src)->num_frames());
+  // Ground truth is per listed depth frame (a skipped frame keeps its row).
+  auto true_poses = read_true_poses(dir, static_cast<std::size_t>((*src)->report().depth_listed));
   if (!true_poses) return std::move(true_poses).error();
   const bool tracker_used = pose_model != nullptr;
   scan::ScanConfig cfg;
@@ -272,20 +357,38 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   cfg.head_finder = tracker_used ? scan::HeadFinder::kPose : scan::HeadFinder::kRoi;
   cfg.max_frames = std::max<int>(1, static_cast<int>((*src)->num_frames()));
   ReconstructionRun run;
+  // Said once, on stderr, whatever happens next (a recording as fakenect-record writes it).
+  if (const std::string n = recording_notice((*src)->report(), cfg.intrinsics); !n.empty()) std::fprintf(stderr, "facemorph: %s\n", n.c_str());
   run.session = std::make_unique<scan::ScanSession>(cfg, scan::ScanModels{shape_model, pose_model});
   scan::ScanSession& session = *run.session;
-  session.start();
-  if (frames_csv != nullptr) *frames_csv = "frame,head_found,trusted,fused,quality,reseeded,mask_pixels\n";
+  session.start((*src)->info().gravity_cam);
+  if (frames_csv != nullptr) {
+    *frames_csv = "frame,time_s,head_found,trusted,fused,quality,reseeded,mask_pixels,pose,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m\n";
+  }
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(cfg.intrinsics.width) * static_cast<std::size_t>(cfg.intrinsics.height));
+  std::vector<int> source_of;  // session frame -> listed frame (for the ground truth)
   for (;;) {
     auto meta = (*src)->read(raw);
     if (!meta) return std::move(meta).error();
     if (!meta->has_value()) break;
     const scan::FrameRecord& r = session.push(raw, (*meta)->time_s);
+    if (r.index >= 0) source_of.push_back(static_cast<int>((*meta)->source_index));
     if (frames_csv != nullptr) {
-      char line[96];
-      std::snprintf(line, sizeof line, "%d,%d,%d,%d,%s,%d,%d\n", r.index, r.head_found ? 1 : 0, r.trusted ? 1 : 0, r.fused ? 1 : 0,
-                    r.head_found ? recon::track_quality_name(r.quality) : "none", r.reseeded ? 1 : 0, r.mask_pixels);
+      // The head pose of the frame (the pose finder's: measured, else the filter's), in the
+      // convention of docs/pose.md (pose_angles: yaw, pitch, roll of head-to-camera; centre in
+      // camera metres); empty without a pose.
+      char pose[160] = ",,,,,,";
+      if (r.pose_valid) {
+        constexpr double kDeg = 180.0 / 3.14159265358979323846;
+        const pose::PoseAngles a = pose::pose_angles(r.T_cam_head.linear());
+        const Eigen::Vector3f t = r.T_cam_head.translation();
+        std::snprintf(pose, sizeof pose, "%s,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f", r.pose_measured ? "measured" : "filtered", a.yaw * kDeg,
+                      a.pitch * kDeg, a.roll * kDeg, t.x(), t.y(), t.z());
+      }
+      char line[320];
+      std::snprintf(line, sizeof line, "%d,%.6f,%d,%d,%d,%s,%d,%d,%s\n", r.index, r.time_s, r.head_found ? 1 : 0, r.trusted ? 1 : 0,
+                    r.fused ? 1 : 0, r.head_found ? recon::track_quality_name(r.quality) : "none", r.reseeded ? 1 : 0, r.mask_pixels,
+                    pose);
       *frames_csv += line;
     }
   }
@@ -296,7 +399,7 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   const scan::StageSamples& t = session.stage_samples();
   std::vector<std::pair<int, Eigen::Isometry3d>> estimates;  // tracked frames (not lost)
   for (const scan::FrameRecord& r : session.frame_records()) {
-    if (r.tracked) estimates.emplace_back(r.index, r.T_world_cam.cast<double>());
+    if (r.tracked) estimates.emplace_back(source_of[static_cast<std::size_t>(r.index)], r.T_world_cam.cast<double>());
   }
   nlohmann::ordered_json& j = run.profile;
   j["frames_total"] = f.total;
@@ -328,9 +431,11 @@ Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir
   j["smooth_ms"] = surface->smooth_ms;
   j["mesh"] = {{"vertices", mesh.num_vertices()}, {"faces", mesh.num_faces()}, {"clean_face_mesh", surface->mesh.is_clean_face_mesh()}};
   if (!true_poses->empty()) {
-    j["trajectory"] = trajectory_errors(*true_poses, session.world_frame(), estimates, session.volume_centre_world());
+    const int world = source_of[static_cast<std::size_t>(session.world_frame())];
+    j["trajectory"] = trajectory_errors(*true_poses, world, estimates, session.volume_centre_world());
     if (tracker_used) j["scan_pose"] = scan_pose_errors(*true_poses, session.T_cam_head_at_world_frame(), estimates);
   }
+  j["recording"] = recording_report_json((*src)->report(), (*src)->info());
   j["total_s"] = ms_since(t_start) / 1e3;
   j["frames_peak_rss_mb"] = frames_rss_mb;
   j["peak_rss_mb"] = peak_rss_mb();

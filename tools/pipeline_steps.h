@@ -11,11 +11,13 @@
 
 #include <Eigen/Geometry>
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
 #include "algo/pose/face_model.h"
+#include "drivers/depth/fakenect_recording.h"
 #include "algo/ssm/shape_model.h"
 #include "scan/scan_session.h"
 #include "sim/acquisition.h"
@@ -30,6 +32,14 @@ struct SimulationSpec {
   std::string preview_png;           // first depth frame as PNG, if set
   std::string scene = "clean";       // clean | room (hair cap, chair, second person, wall 2 m behind, hand 60:70)
   bool labels = false;               // write groundtruth/labels/NNNN.pgm and frames.csv (always with clutter)
+  // "facemorph": our recording (sidecar, groundtruth/ inside). "fakenect-record": exactly what
+  // libfreenect's fakenect-record writes (no sidecar; accelerometer dumps after each depth
+  // frame and RGB frames every rgb_every depth frames interleaved; wall-clock time stamps); the
+  // ground truth only if groundtruth_dir is given, outside the recording.
+  std::string format = "facemorph";
+  bool accel = false;                // facemorph format: also the accelerometer dumps
+  int rgb_every = 6;                 // fakenect-record: an RGB frame every N depth frames (5 Hz)
+  std::string groundtruth_dir;       // default: DIR/groundtruth (facemorph format), none (fakenect-record)
 };
 
 // True when the recording carries clutter (room scene, a hand, empty frames): then the label
@@ -47,6 +57,18 @@ struct ReconstructionRun {
   const TriMesh& mesh() const { return session->mesh(); }  // trimmed, head frame, metres
 };
 
+// The options of commands that read a recording: --intrinsics FILE (a calibrated sensor's).
+struct RecordingOptions {
+  std::string intrinsics;
+};
+void add_recording_options(CLI::App& sub, RecordingOptions& o);
+// The replay options they give. Errors: the intrinsics file's.
+Result<ReplayOptions> replay_options(const RecordingOptions& o);
+// The one-line notice for a recording without our sidecar, or "".
+std::string recording_notice(const ReplayReport& r, const Intrinsics& K);
+// The profile's "recording" object: what the reader listed, skipped and found.
+nlohmann::ordered_json recording_report_json(const ReplayReport& r, const SensorInfo& info);
+
 // Replays `dir` through a scan session (every frame, in order) and builds its surface.
 // Errors: the recording's own (kParse, kNotFound, ...), kNumerical when nothing usable was
 // fused or the mesh cannot be made clean.
@@ -58,8 +80,11 @@ struct ReconstructionRun {
 // tracking was lost (the recovery); longest_unfused_run: the longest run of frames not fused
 // after the first fused one (lost, or not trusted: a hand over the face). With ground truth
 // (groundtruth/poses.csv) the profile adds the trajectory errors (and scan_pose with the pose finder).
+// A recording without our sidecar (fakenect-record's) is read with the Kinect v1 defaults or
+// `replay.intrinsics`, and one notice line says so on stderr.
 Result<ReconstructionRun> reconstruct_recording(const std::filesystem::path& dir, const pose::FaceModel* pose_model = nullptr,
-                                                std::string* frames_csv = nullptr, const ssm::ShapeModel* shape_model = nullptr);
+                                                std::string* frames_csv = nullptr, const ssm::ShapeModel* shape_model = nullptr,
+                                                const ReplayOptions& replay = {});
 
 // The profile keys of a scan's post-capture work (landmarks_ms, measure_ms and
 // after_last_frame_ms = Poisson + trim + smoothing + fit + measurements).

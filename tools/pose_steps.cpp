@@ -95,13 +95,19 @@ Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   return pose::make_face_model(pts, chin, regions);
 }
 
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv) {
-  auto src = ReplaySource::open(dir);
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv,
+                                   const ReplayOptions& replay) {
+  auto src = ReplaySource::open(dir, replay);
   if (!src) return std::move(src).error();
+  if (const std::string n = recording_notice((*src)->report(), (*src)->info().intrinsics); !n.empty()) {
+    std::fprintf(stderr, "facemorph: %s\n", n.c_str());
+  }
   const std::size_t frames = (*src)->num_frames();
-  auto truth = read_true_poses(dir, frames);
+  // Ground truth is per listed depth frame; a skipped frame keeps its row (FrameMeta::source_index).
+  const auto listed = static_cast<std::size_t>((*src)->report().depth_listed);
+  auto truth = read_true_poses(dir, listed);
   if (!truth) return std::move(truth).error();
-  auto visible = read_visible(dir, frames);
+  auto visible = read_visible(dir, listed);
   if (!visible) return std::move(visible).error();
   const Intrinsics intr = (*src)->info().intrinsics;
   recon::FramePyramid pyr(intr, recon::PreprocessParams{});
@@ -121,11 +127,12 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   long long fn_measured = 0;  // missed face/neck pixels where the sensor measured a depth
   std::array<long long, 8> fp_by_label{};
   double prev_t = 0;
-  for (std::size_t k = 0; k < frames; ++k) {
+  for (std::size_t n = 0; n < frames; ++n) {
     auto meta = (*src)->read(raw);
     if (!meta) return std::move(meta).error();
     if (!*meta) break;
-    const float dt = k == 0 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_t);
+    const auto k = static_cast<std::size_t>((*meta)->source_index);
+    const float dt = n == 0 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_t);
     prev_t = (*meta)->time_s;
     const auto t0 = Clock::now();
     pyr.load_raw(raw);
@@ -135,7 +142,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
     preprocess_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     track_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
     if (frames_csv != nullptr) {
-      if (k == 0) *frames_csv = "frame,candidate,found,state,trusted,rms_mm,inlier_share,free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m,mask_pixels\n";
+      if (n == 0) *frames_csv = "frame,candidate,found,state,trusted,rms_mm,inlier_share,free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m,mask_pixels\n";
       char line[320];
       const pose::Vec3f t = r.filtered.T_cam_head.translation();
       std::snprintf(line, sizeof line, "%zu,%d,%d,%s,%d,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%d\n", k, r.candidate ? 1 : 0,

@@ -14,6 +14,7 @@
 #include "algo/core/result.h"
 #include "algo/pose/face_model.h"
 #include "algo/ssm/shape_model.h"
+#include "drivers/depth/fakenect_recording.h"
 
 namespace fm::tools {
 
@@ -39,6 +40,8 @@ struct PoseRun {
 // Errors: the recording's own (kIo, kParse, kNotFound), malformed ground truth (kParse).
 // frames_csv (optional): per frame: frame,candidate,found,state,trusted,rms_mm,inlier_share,
 // free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m (filtered pose), mask_pixels.
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv = nullptr);
+// replay: a calibrated sensor's intrinsics (recordings without our sidecar use the defaults).
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv = nullptr,
+                                   const ReplayOptions& replay = {});
 
 }  // namespace fm::tools

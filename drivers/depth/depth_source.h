@@ -18,11 +18,17 @@ struct SensorInfo {
   std::string model;       // "kinect1", ...
   Intrinsics intrinsics;   // of the depth image
   DepthEncoding encoding = DepthEncoding::kKinectDisparity11;
+  std::string intrinsics_source = "defaults";  // "defaults" | "sidecar" | "given" | "device"
   std::string source;      // device serial or recording path
+  // Gravity in the depth camera's frame (unit vector, x right, y down, z forward) from the
+  // sensor's accelerometer, when it has one: the sensor's tilt.
+  std::optional<Vec3> gravity_cam;
 };
 
 struct FrameMeta {
   std::int64_t index = 0;       // 0-based frame number
+  std::int64_t source_index = 0;  // a recording's: the frame's place among its listed depth frames
+                                  // (skipped ones leave holes; ground truth is per listed frame)
   double time_s = 0.0;          // seconds since the start of the stream
   std::uint32_t timestamp = 0;  // the sensor's own counter
 };

@@ -3,13 +3,20 @@
 // read back:
 //   INDEX.txt                    one file name per line, in order
 //   d-<seconds %f>-<ts %u>.pgm   "P5 640 480 65535\n" + width*height little-endian uint16 raw
-//   facemorph.json               sidecar: sensor model, intrinsics, optional ground truth paths
-// Files are written atomically; INDEX.txt and the sidecar last, so an interrupted recording has
-// no index and is refused rather than replayed half.
+//   a-<seconds>-<ts>.dump        fakenect-record: a freenect_raw_tilt_state (int16 accelerometer
+//                                x, y, z counts, 819 per g; int8 tilt angle; status)
+//   r-<seconds>-<ts>.ppm         fakenect-record: RGB frames ("P6 640 480 255\n"), not used
+//   facemorph.json               our sidecar (optional): sensor model, intrinsics, ground truth paths
+// Our writer writes files atomically, INDEX.txt and the sidecar last, so an interrupted recording
+// has no index and is refused rather than replayed half. fakenect-record writes each index line
+// before its file, so a real recording may list a file that is missing or cut short: the reader
+// skips such frames (and duplicated or out-of-order ones) and counts them.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,7 +30,17 @@ struct RecordingSidecar {
   std::string sensor = "kinect1";
   Intrinsics intrinsics;
   std::string sidecar_json_extra = "{}";  // merged into the sidecar object (e.g. ground truth)
+  bool write = true;  // false: no facemorph.json, exactly as fakenect-record writes a recording
 };
+
+// The Kinect v1 accelerometer (freenect_raw_tilt_state): counts per g.
+inline constexpr double kKinectAccelCountsPerG = 819.0;
+
+// The accelerometer counts a Kinect v1 at rest reads for gravity `gravity_cam` (unit vector in
+// the depth camera's frame, x right, y down, z forward): the specific force in the
+// accelerometer's frame (y up, x left, z forward), 819 counts per g, rounded. A level sensor
+// reads (0, 819, 0). ReplaySource inverts it.
+std::array<std::int16_t, 3> kinect_accel_counts(const Vec3& gravity_cam);
 
 class FakenectWriter {
  public:
@@ -32,6 +49,11 @@ class FakenectWriter {
 
   // Writes one depth frame. Pre: raw.size() == width * height, values <= 2047.
   Status write_depth(std::span<const std::uint16_t> raw, double time_s, std::uint32_t timestamp);
+  // As fakenect-record does: one accelerometer dump (a 12-byte freenect_raw_tilt_state:
+  // int16 x, y, z counts, int8 tilt angle in half degrees, pad, int32 status 0) ...
+  Status write_accel(const std::array<std::int16_t, 3>& counts, double time_s, std::uint32_t timestamp);
+  // ... and one RGB frame ("P6 W H 255\n" + W*H*3 bytes). Pre: rgb.size() == 3 * width * height.
+  Status write_rgb(std::span<const std::uint8_t> rgb, double time_s, std::uint32_t timestamp);
   // Writes INDEX.txt and the sidecar; the recording is complete only after this.
   Status finish();
 
@@ -48,29 +70,64 @@ class FakenectWriter {
 // The bytes of one frame file as written (header + little-endian samples).
 std::string encode_pgm_frame(std::span<const std::uint16_t> raw, int width, int height);
 
-// Replays a recording. open() validates INDEX.txt, the sidecar and that every listed frame file
-// exists with the exact size; read() then checks each frame's header and values.
+struct ReplayOptions {
+  // A calibrated sensor's intrinsics: override the sidecar's and the defaults.
+  std::optional<Intrinsics> intrinsics;
+};
+
+// What the reader found in a recording (for the profile and the user's notice).
+struct ReplayReport {
+  bool has_sidecar = false;
+  std::string intrinsics_source;  // "sidecar" | "defaults" | "given"
+  int depth_listed = 0, rgb_listed = 0, accel_listed = 0, other_listed = 0;
+  // Depth frames left out, and why (a real recording may have any of these).
+  int skipped_missing = 0, skipped_truncated = 0, skipped_duplicate = 0, skipped_out_of_order = 0;
+  int skipped_unreadable = 0;  // at read(): cut short, a bad header or values beyond 11 bits
+  // Frames the sensor dropped, seen as gaps in the depth time stamps (> 1.5 frame periods).
+  int gaps = 0, frames_lost_in_gaps = 0;
+  int accel_samples = 0, accel_unreadable = 0;
+  int skipped() const noexcept {
+    return skipped_missing + skipped_truncated + skipped_duplicate + skipped_out_of_order + skipped_unreadable;
+  }
+};
+
+// Parses an intrinsics file: {"fx","fy","cx","cy","width","height"} or a sidecar holding them
+// under "intrinsics". Width and height must be multiples of 4 (the pyramid's levels).
+Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path);
+
+// Replays a recording. open() reads INDEX.txt, the sidecar if there is one (else the Kinect v1
+// defaults of DESIGN.md, report().has_sidecar false: callers say so in one line), the
+// accelerometer dumps (their mean is info().gravity_cam), and keeps the depth frames whose file
+// exists with the exact size, skipping (and counting) missing, truncated, duplicated (same
+// sensor time stamp) and out-of-order ones; nothing usable left is an error. read() checks
+// each frame's header and values and skips (and counts) a bad one. Time stamps are made
+// relative to the first kept frame.
 class ReplaySource final : public DepthSource {
  public:
-  static Result<std::unique_ptr<ReplaySource>> open(const std::filesystem::path& dir);
+  static Result<std::unique_ptr<ReplaySource>> open(const std::filesystem::path& dir, const ReplayOptions& options = {});
 
   const SensorInfo& info() const override { return info_; }
   Result<std::optional<FrameMeta>> read(std::span<std::uint16_t> raw) override;
   std::size_t num_frames() const noexcept { return frames_.size(); }
-  const std::string& sidecar_json() const noexcept { return sidecar_text_; }  // for ground truth
+  const std::string& sidecar_json() const noexcept { return sidecar_text_; }  // for ground truth; "" without one
+  const ReplayReport& report() const noexcept { return report_; }
 
  private:
   struct FrameFile {
     std::string path;
     double time_s;
     std::uint32_t timestamp;
+    std::int64_t listed;  // place among the listed depth frames
   };
   ReplaySource() = default;
+  bool decode(const FrameFile& f, std::span<std::uint16_t> raw);
   SensorInfo info_;
   std::vector<FrameFile> frames_;
   std::vector<char> buffer_;  // one frame file, reused
   std::size_t next_ = 0;
+  std::int64_t emitted_ = 0;
   std::string sidecar_text_;
+  ReplayReport report_;
 };
 
 }  // namespace fm

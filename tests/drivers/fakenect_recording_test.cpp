@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -85,11 +86,6 @@ void expect_open_error(const fs::path& dir, const std::string& word) {
 
 TEST(FakenectRecording, MalformedRecordingsAreRefused) {
   {
-    const fs::path dir = write_recording("nosidecar", 2);
-    fs::remove(dir / kSidecarName);
-    expect_open_error(dir, "sidecar");
-  }
-  {
     const fs::path dir = write_recording("badsidecar", 2);
     ASSERT_TRUE(write_file_atomic(dir / kSidecarName, "{\"sensor\": \"kinect1\", \"intrinsics\": [1,2]").ok());
     expect_open_error(dir, "JSON");
@@ -100,21 +96,18 @@ TEST(FakenectRecording, MalformedRecordingsAreRefused) {
     expect_open_error(dir, "INDEX.txt");
   }
   {
-    const fs::path dir = write_recording("missingframe", 2);
-    fs::remove(first_frame_file(dir));
-    expect_open_error(dir, "missing");
-  }
-  {
-    const fs::path dir = write_recording("truncated", 2);
-    fs::resize_file(first_frame_file(dir), 1000);
-    expect_open_error(dir, "bytes");
-  }
-  {
     const fs::path dir = write_recording("wrongsize", 2);
     ASSERT_TRUE(write_file_atomic(dir / kSidecarName,
                                   R"({"sensor":"kinect1","intrinsics":{"fx":575.8,"fy":575.8,"cx":160,"cy":120,"width":320,"height":240}})")
                     .ok());
-    expect_open_error(dir, "expected");
+    expect_open_error(dir, "no usable depth frame (2 listed: 0 missing, 2 of the wrong size)");
+  }
+  {
+    const fs::path dir = write_recording("oddsize", 1);
+    ASSERT_TRUE(write_file_atomic(dir / kSidecarName,
+                                  R"({"sensor":"kinect1","intrinsics":{"fx":575.8,"fy":575.8,"cx":160,"cy":120,"width":322,"height":240}})")
+                    .ok());
+    expect_open_error(dir, "multiple of 4");
   }
   {
     const fs::path dir = write_recording("traversal", 1);
@@ -129,25 +122,143 @@ TEST(FakenectRecording, MalformedRecordingsAreRefused) {
   {
     const fs::path dir = write_recording("empty", 1);
     ASSERT_TRUE(write_file_atomic(dir / "INDEX.txt", "a-0.1-5-accel.dump\n").ok());  // no depth frame
-    expect_open_error(dir, "no depth frame");
+    expect_open_error(dir, "no usable depth frame");
+  }
+  {
+    const fs::path dir = write_recording("allmissing", 2);
+    for (const auto& e : fs::directory_iterator(dir)) {
+      if (e.path().extension() == ".pgm") fs::remove(e.path());
+    }
+    expect_open_error(dir, "2 listed: 2 missing");
   }
 }
 
-TEST(FakenectRecording, CorruptFrameContentIsAnErrorOnRead) {
-  const fs::path dir = write_recording("corrupt", 2);
+// What fakenect-record writes: no sidecar, accelerometer and RGB files interleaved, wall-clock
+// time stamps; and what a real recording may hold: a listed file missing or cut short (the index
+// line is written before the file), a frame repeated or out of order, frames the sensor dropped.
+TEST(FakenectRecording, ReadsRecordingsAsTheWorldWritesThem) {
+  const fs::path dir = fresh_dir("world");
+  RecordingSidecar sc;
+  sc.write = false;
+  auto w = FakenectWriter::create(dir, sc);
+  ASSERT_TRUE(w.ok());
+  const double t0 = 1765900000.25;
+  // The sensor tilted up by 10 deg: gravity has a -z component in the camera frame.
+  const double tilt = 10.0 * 3.14159265358979323846 / 180.0;
+  const Vec3 g(0.0, std::cos(tilt), -std::sin(tilt));
+  std::vector<std::uint8_t> rgb(640 * 480 * 3, 7);
+  const std::array<int, 9> frames{0, 1, 2, 3, 4, 5, 6, 9, 10};  // 7 and 8 dropped by the sensor
+  for (const int k : frames) {
+    ASSERT_TRUE(w->write_depth(frame_pattern(k), t0 + k / 30.0, static_cast<std::uint32_t>(k) * 2000000u).ok());
+    ASSERT_TRUE(w->write_accel(kinect_accel_counts(g), t0 + k / 30.0 + 0.001, static_cast<std::uint32_t>(k) * 2000000u).ok());
+    if (k % 3 == 0) {
+      ASSERT_TRUE(w->write_rgb(rgb, t0 + k / 30.0 + 0.01, static_cast<std::uint32_t>(k) * 2000000u + 7u).ok());
+    }
+  }
+  ASSERT_TRUE(w->finish().ok());
+  EXPECT_FALSE(fs::exists(dir / kSidecarName));
+  // A duplicate and an out-of-order line, a listed file that was never written, one cut short.
+  auto index = read_file_limited(dir / "INDEX.txt", 1 << 20);
+  ASSERT_TRUE(index.ok());
+  std::string edited, depth_names[12];
+  {
+    std::istringstream in(*index);
+    std::string l;
+    int d = 0;
+    while (std::getline(in, l)) {
+      edited += l + "\n";
+      if (l[0] != 'd') continue;
+      depth_names[d] = l;
+      if (d++ == 3) edited += l + "\n";  // listed twice in a row
+    }
+  }
+  edited += depth_names[1] + "\nd-1765900009.000000-999.pgm\n";  // out of order; never written
+  ASSERT_TRUE(write_file_atomic(dir / "INDEX.txt", edited).ok());
+  fs::resize_file(dir / depth_names[5], 1000);
+  auto src = ReplaySource::open(dir);
+  ASSERT_TRUE(src.ok()) << src.error().message;
+  const ReplayReport& r = (*src)->report();
+  EXPECT_FALSE(r.has_sidecar);
+  EXPECT_EQ(r.intrinsics_source, "defaults");
+  EXPECT_EQ((*src)->info().intrinsics.fx, 575.816);
+  EXPECT_EQ(r.depth_listed, 12);
+  EXPECT_EQ(r.rgb_listed, 4);  // frames 0, 3, 6, 9
+  EXPECT_EQ(r.accel_listed, 9);
+  EXPECT_EQ(r.accel_samples, 9);
+  EXPECT_EQ(r.skipped_truncated, 1);   // frame 5
+  EXPECT_EQ(r.skipped_duplicate, 1);   // frame 3 again (same sensor time stamp)
+  EXPECT_EQ(r.skipped_missing, 1);     // the file never written
+  EXPECT_EQ(r.skipped_out_of_order, 1);  // frame 1 after frame 10
+  EXPECT_EQ(r.gaps, 2);                // 4 -> 6 (5 was cut) and 6 -> 9
+  EXPECT_EQ(r.frames_lost_in_gaps, 3);
+  EXPECT_EQ((*src)->num_frames(), 8u);
+  ASSERT_TRUE((*src)->info().gravity_cam.has_value());
+  EXPECT_LT(((*src)->info().gravity_cam.value() - g).norm(), 2.0 / 819.0);  // the counts' rounding
+  // Times relative to the first frame; every kept frame's bytes as written.
+  std::vector<std::uint16_t> raw(640 * 480);
+  const std::array<int, 8> kept{0, 1, 2, 3, 4, 6, 9, 10};
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    auto m = (*src)->read(raw);
+    ASSERT_TRUE(m.ok() && m->has_value());
+    EXPECT_NEAR((*m)->time_s, kept[i] / 30.0, 1e-5);
+    EXPECT_EQ((*m)->index, static_cast<std::int64_t>(i));
+    EXPECT_EQ(raw, frame_pattern(kept[i]));
+  }
+  EXPECT_FALSE((*src)->read(raw)->has_value());
+}
+
+TEST(FakenectRecording, AccelerometerCountsFollowTheKinectConvention) {
+  const auto level = kinect_accel_counts(Vec3(0.0, 1.0, 0.0));  // y down in the camera: a level sensor
+  EXPECT_EQ(level[0], 0);
+  EXPECT_EQ(level[1], 819);
+  EXPECT_EQ(level[2], 0);
+  const auto up = kinect_accel_counts(Vec3(0.0, std::cos(0.2), -std::sin(0.2)));  // looking up
+  EXPECT_GT(up[2], 0);  // the reaction to gravity has a forward component
+}
+
+TEST(FakenectRecording, IntrinsicsFiles) {
+  const fs::path dir = fresh_dir("intr");
+  fs::create_directories(dir);
+  ASSERT_TRUE(write_file_atomic(dir / "k.json", R"({"fx":580,"fy":581,"cx":319.5,"cy":239.5,"width":640,"height":480})").ok());
+  auto K = read_intrinsics_file(dir / "k.json");
+  ASSERT_TRUE(K.ok()) << K.error().message;
+  EXPECT_EQ(K->fy, 581);
+  ASSERT_TRUE(write_file_atomic(dir / "s.json", R"({"sensor":"kinect1","intrinsics":{"fx":580,"fy":581,"cx":319.5,"cy":239.5,"width":640,"height":480}})").ok());
+  EXPECT_TRUE(read_intrinsics_file(dir / "s.json").ok());  // a sidecar holds them too
+  for (const char* bad : {R"({"fx":580})", R"({"fx":-1,"fy":581,"cx":0,"cy":0,"width":640,"height":480})",
+                          R"({"fx":580,"fy":581,"cx":0,"cy":0,"width":641,"height":480})", "[1,2]", "nonsense"}) {
+    ASSERT_TRUE(write_file_atomic(dir / "b.json", bad).ok());
+    EXPECT_FALSE(read_intrinsics_file(dir / "b.json").ok()) << bad;
+  }
+  EXPECT_FALSE(read_intrinsics_file(dir / "none.json").ok());
+  const fs::path rec = write_recording("given", 1);
+  fs::remove(rec / kSidecarName);
+  ReplayOptions o;
+  o.intrinsics = *K;
+  auto src = ReplaySource::open(rec, o);
+  ASSERT_TRUE(src.ok());
+  EXPECT_EQ((*src)->info().intrinsics.fy, 581);
+  EXPECT_EQ((*src)->report().intrinsics_source, "given");
+}
+
+// A frame damaged after open() (or with values beyond 11 bits) is skipped and counted; the
+// replay goes on with the next one.
+TEST(FakenectRecording, ADamagedFrameIsSkippedOnRead) {
+  const fs::path dir = write_recording("corrupt", 3);
   const std::string file = first_frame_file(dir);
+  auto src = ReplaySource::open(dir);
+  ASSERT_TRUE(src.ok());
   {
     auto bytes = read_file_limited(file, 1u << 22);
     std::string b = *bytes;
     b[0] = 'X';  // header
     ASSERT_TRUE(write_file_atomic(file, b).ok());
   }
-  auto src = ReplaySource::open(dir);
-  ASSERT_TRUE(src.ok());
   std::vector<std::uint16_t> raw(640 * 480);
   auto r = (*src)->read(raw);
-  ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find("header"), std::string::npos);
+  ASSERT_TRUE(r.ok() && r->has_value());
+  EXPECT_EQ(raw, frame_pattern(1));
+  EXPECT_EQ((*src)->report().skipped_unreadable, 1);
 
   auto bytes = read_file_limited(file, 1u << 22);
   std::string b = *bytes;
@@ -157,8 +268,9 @@ TEST(FakenectRecording, CorruptFrameContentIsAnErrorOnRead) {
   auto src2 = ReplaySource::open(dir);
   ASSERT_TRUE(src2.ok());
   auto r2 = (*src2)->read(raw);
-  ASSERT_FALSE(r2.ok());
-  EXPECT_NE(r2.error().message.find("11-bit"), std::string::npos);
+  ASSERT_TRUE(r2.ok() && r2->has_value());
+  EXPECT_EQ(raw, frame_pattern(1));
+  EXPECT_EQ((*src2)->report().skipped_unreadable, 1);
 }
 
 }  // namespace

@@ -49,10 +49,11 @@ static void depth_cb(freenect_device* dev, void* depth, uint32_t timestamp) {
 }
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    fprintf(stderr, "usage: fakenect DIR %s DIR\n", argv[0]);
+  if (argc != 2 && !(argc == 3 && strcmp(argv[2], "accel") == 0)) {
+    fprintf(stderr, "usage: fakenect DIR %s DIR [accel]\n", argv[0]);
     return 2;
   }
+  const int want_accel = argc == 3;
   dir = argv[1];
   if (load_index() != 0) {
     fprintf(stderr, "cannot read %s/INDEX.txt\n", dir);
@@ -71,6 +72,18 @@ int main(int argc, char** argv) {
     if (freenect_process_events(ctx) < 0) break;
   }
   freenect_stop_depth(dev);
+  if (want_accel) {
+    /* fakenect takes an a-file only if it is exactly a freenect_raw_tilt_state; then the tilt
+       state holds its counts: about 819 per g in all (1 g at rest). */
+    freenect_update_tilt_state(dev);
+    freenect_raw_tilt_state* st = freenect_get_tilt_state(dev);
+    const double x = st->accelerometer_x, y = st->accelerometer_y, z = st->accelerometer_z;
+    const double g = x * x + y * y + z * z;
+    if (g < 790.0 * 790.0 || g > 850.0 * 850.0) {
+      printf("accelerometer (%g, %g, %g) is not 1 g: fakenect did not take the a-files\n", x, y, z);
+      ++failed;
+    }
+  }
   freenect_close_device(dev);
   freenect_shutdown(ctx);
   if (received != n_frames) {

@@ -11,10 +11,17 @@ emu=("$@")
 [ -e "$libdir/libfreenect.so.0.5" ] || { echo "no fakenect libfreenect in $libdir (package libfreenect0.5)"; exit 1; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+replay() {  # replay DIR [accel]
+  if [ ${#emu[@]} -gt 0 ]; then
+    # qemu-user passes its own environment to the guest with -E.
+    "${emu[@]}" -E "FAKENECT_PATH=$1" -E "LD_LIBRARY_PATH=$libdir" "$check" "$@"
+  else
+    FAKENECT_PATH="$1" LD_LIBRARY_PATH="$libdir${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$check" "$@"
+  fi
+}
 "${emu[@]}" "$fm" simulate --out "$work/rec" --frames 6 --subject-seed 5 --sex m --fat 0.4 --seed 9 >/dev/null
-if [ ${#emu[@]} -gt 0 ]; then
-  # qemu-user passes its own environment to the guest with -E.
-  "${emu[@]}" -E "FAKENECT_PATH=$work/rec" -E "LD_LIBRARY_PATH=$libdir" "$check" "$work/rec"
-else
-  FAKENECT_PATH="$work/rec" LD_LIBRARY_PATH="$libdir${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$check" "$work/rec"
-fi
+replay "$work/rec"
+# What fakenect-record writes (no sidecar, accelerometer dumps and RGB frames interleaved):
+# fakenect replays its depth frames and takes its accelerometer dumps.
+"${emu[@]}" "$fm" simulate --out "$work/raw" --format fakenect-record --rgb-every 2 --frames 6 --subject-seed 5 --seed 9 >/dev/null
+replay "$work/raw" accel

@@ -29,9 +29,10 @@ check reconstruct-pose-bad-model 2 reconstruct "$work/rec" --pose-model "$work/t
 # Bad input.
 check not-a-recording 2 pose "$work/nowhere"
 cp -r "$work/rec" "$work/nosidecar"; rm "$work/nosidecar/facemorph.json"
-check missing-sidecar 2 pose "$work/nosidecar"
+check missing-sidecar 0 pose "$work/nosidecar"  # fakenect-record's: the defaults, and a notice
+grep -q "notice: no facemorph.json" "$work/err" && ok "pose: the notice" || bad "pose: no notice"
 cp -r "$work/rec" "$work/trunc"; f=$(sed -n 3p "$work/trunc/INDEX.txt"); head -c 1000 "$work/rec/$f" >"$work/trunc/$f"
-check truncated-frame 2 pose "$work/trunc"
+check truncated-frame 0 pose "$work/trunc" --json  # skipped and counted; the ground truth stays aligned
 cp -r "$work/rec" "$work/badgt"; head -n 4 "$work/rec/groundtruth/poses.csv" >"$work/badgt/groundtruth/poses.csv"
 check short-ground-truth 2 pose "$work/badgt"
 cp -r "$work/rec" "$work/badlabel"; mkdir -p "$work/badlabel/groundtruth/labels"; printf 'P5 10 10 255\nxx' >"$work/badlabel/groundtruth/labels/0000.pgm"

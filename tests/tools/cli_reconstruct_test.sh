@@ -17,9 +17,12 @@ done
 # One line per frame plus the header; the fused count matches the profile's.
 lines=$(wc -l <"$work/frames.csv")
 [ "$lines" -eq 25 ] && ok "frames csv: 24 frames" || bad "frames csv has $lines lines"
-head -1 "$work/frames.csv" | grep -q '^frame,head_found,trusted,fused,quality,reseeded,mask_pixels$' && ok "frames csv header" || bad "frames csv header: $(head -1 "$work/frames.csv")"
+head -1 "$work/frames.csv" | grep -q '^frame,time_s,head_found,trusted,fused,quality,reseeded,mask_pixels,pose,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m$' && ok "frames csv header" || bad "frames csv header: $(head -1 "$work/frames.csv")"
 pf=$(grep -o '"frames_fused": [0-9]*' "$work/prof.json" | grep -o '[0-9]*$')
-cf=$(awk -F, 'NR > 1 && $4 == 1' "$work/frames.csv" | wc -l)
+cf=$(awk -F, 'NR > 1 && $5 == 1' "$work/frames.csv" | wc -l)
+# Every fused frame has the pose finder's head pose (no ground truth needed), a head about 0.8 m away.
+nopose=$(awk -F, 'NR > 1 && $5 == 1 && ($9 == "" || $15 < 0.6 || $15 > 1.1)' "$work/frames.csv" | wc -l)
+[ "$nopose" -eq 0 ] && ok "frames csv: a head pose for every fused frame" || bad "$nopose fused frames without a plausible pose"
 [ -n "$pf" ] && [ "$pf" -eq "$cf" ] && ok "frames csv fused = profile ($cf)" || bad "fused: profile $pf, csv $cf"
 check compare 0 compare --mesh "$work/mesh.ply" --reference "$work/rec/groundtruth/head.ply" \
   --landmarks "$work/rec/groundtruth/landmarks.json" --radius-factor 1.2 --json
@@ -28,11 +31,22 @@ grep -q '"completeness"' "$work/out" && ok "compare json" || bad "compare json"
 "${FM[@]}" reconstruct "$work/rec" --out "$work/mesh2.ply" >/dev/null 2>&1
 same_bytes "deterministic mesh" "$work/mesh.ply" "$work/mesh2.ply"
 
-# Broken recordings.
+# Recordings as the world writes them: no sidecar (the Kinect v1 defaults, one notice), a frame
+# cut short (skipped and counted), a calibrated sensor's intrinsics.
 cp -r "$work/rec" "$work/nosidecar"; rm "$work/nosidecar/facemorph.json"
-check missing-sidecar 2 reconstruct "$work/nosidecar" --out "$work/x.ply"
+check missing-sidecar 0 reconstruct "$work/nosidecar" --out "$work/ns.ply"
+grep -q "notice: no facemorph.json" "$work/err" && ok "the notice says so" || bad "no notice: $(cat "$work/err")"
+[ "$(grep -c . "$work/err")" -eq 1 ] && ok "one notice line" || bad "stderr: $(cat "$work/err")"
+same_bytes "no sidecar, default intrinsics: the same mesh" "$work/mesh.ply" "$work/ns.ply"
 cp -r "$work/rec" "$work/trunc"; f=$(sed -n 3p "$work/trunc/INDEX.txt"); head -c 1000 "$work/rec/$f" >"$work/trunc/$f"
-check truncated-frame 2 reconstruct "$work/trunc" --out "$work/x.ply"
+check truncated-frame 0 reconstruct "$work/trunc" --out "$work/trunc.ply" --profile-json "$work/trunc.json"
+grep -A6 '"skipped"' "$work/trunc.json" | grep -q '"truncated": 1' && ok "the cut frame is counted" || bad "truncated not counted"
+printf '{"fx": 580.0, "fy": 580.0, "cx": 318.5, "cy": 241.0, "width": 640, "height": 480}\n' >"$work/calib.json"
+check given-intrinsics 0 reconstruct "$work/nosidecar" --intrinsics "$work/calib.json" --out "$work/gi.ply" --profile-json "$work/gi.json"
+grep -q '"intrinsics_source": "given"' "$work/gi.json" && ok "given intrinsics used" || bad "intrinsics source"
+printf '{"fx": 580.0, "fy": 580.0, "cx": 318.5, "cy": 241.0, "width": 642, "height": 480}\n' >"$work/badcalib.json"
+check bad-intrinsics 2 reconstruct "$work/nosidecar" --intrinsics "$work/badcalib.json" --out "$work/x.ply"
+check missing-intrinsics-file 2 reconstruct "$work/nosidecar" --intrinsics "$work/none.json" --out "$work/x.ply"
 check not-a-recording 2 reconstruct "$work/nowhere" --out "$work/x.ply"
 mkdir -p "$work/empty"
 sed 's/"width": 640/"width": 320/; s/"height": 480/"height": 240/' "$work/rec/facemorph.json" >"$work/empty/facemorph.json"

@@ -46,6 +46,25 @@ check simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
 check simulate-bad-scene 2 simulate --out "$work/h4" --frames 4 --scene bogus
 check simulate-all-empty 2 simulate --out "$work/h5" --frames 4 --empty-frames 4
 
+# What fakenect-record writes: no sidecar, a- and r- files interleaved with the d- files, the
+# ground truth outside the recording; and our format with the accelerometer dumps.
+check simulate-record 0 simulate --out "$work/fr" --format fakenect-record --groundtruth-out "$work/fr-gt" --frames 4 \
+  --subject-seed 4 --sex m --seed 11 --rgb-every 2
+[ ! -e "$work/fr/facemorph.json" ] && [ ! -e "$work/fr/groundtruth" ] && ok "record: the recording is pure" || bad "record: sidecar or groundtruth inside"
+[ -s "$work/fr-gt/poses.csv" ] && [ -s "$work/fr-gt/head.ply" ] && ok "record: ground truth outside" || bad "record: no ground truth"
+[ "$(cut -c1 "$work/fr/INDEX.txt" | tr -d '\n')" = "dardadarda" ] \
+  && ok "record: d, a and r interleaved" || bad "record: INDEX.txt order $(cut -c1 "$work/fr/INDEX.txt" | tr -d '\n')"
+a=$(grep '^a-' "$work/fr/INDEX.txt" | head -1); r=$(grep '^r-' "$work/fr/INDEX.txt" | head -1)
+[ "$(wc -c <"$work/fr/$a")" -eq 12 ] && ok "record: a 12-byte freenect_raw_tilt_state" || bad "record: a-file size"
+[ "$(head -c 14 "$work/fr/$r")" = "P6 640 480 255" ] && [ "$(wc -c <"$work/fr/$r")" -eq $((15 + 640 * 480 * 3)) ] && ok "record: the RGB frame" || bad "record: r-file"
+grep -q '^d-1765900000\.[0-9]*-0\.pgm$' "$work/fr/INDEX.txt" && ok "record: wall-clock time stamps" || bad "record: names $(head -1 "$work/fr/INDEX.txt")"
+check simulate-record-labels-need-gt 2 simulate --out "$work/fr2" --format fakenect-record --frames 2 --labels
+check simulate-gt-out-ours 2 simulate --out "$work/fr3" --groundtruth-out "$work/gt3" --frames 2
+check simulate-accel 0 simulate --out "$work/acc" --accel --frames 3 --subject-seed 4 --sex m --seed 11
+[ "$(grep -c '^a-' "$work/acc/INDEX.txt")" -eq 3 ] && [ -s "$work/acc/facemorph.json" ] && ok "ours with --accel" || bad "--accel"
+cmp -s "$work/a/$(sed -n 1p "$work/a/INDEX.txt")" "$work/acc/$(sed -n 1p "$work/acc/INDEX.txt")" \
+  && ok "--accel: the same depth bytes" || bad "--accel changed the depth frames"
+
 check simulate-existing 2 simulate --out "$work/a" --frames 2
 check simulate-bad-noise 2 simulate --out "$work/e" --noise kinect2
 check simulate-head-without-landmarks 2 simulate --out "$work/f" --head "$work/h.ply"
