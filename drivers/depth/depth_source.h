@@ -33,14 +33,25 @@ struct FrameMeta {
   std::uint32_t timestamp = 0;  // the sensor's own counter
 };
 
+// Two kinds of source behind one interface:
+//  - a recording (live() false): read() gives the next frame, std::nullopt at its end;
+//    poll_fd() is -1 (a frame is always ready).
+//  - a live sensor (live() true; freenect, openni2): the vendor library's thread copies each
+//    frame into a small fixed ring and signals poll_fd() (an eventfd, for the daemon's epoll);
+//    read() gives the oldest waiting frame, std::nullopt when none waits yet; when the ring is
+//    full the oldest frame is overwritten and counted in frames_dropped(). A sensor that fails
+//    or is unplugged makes read() return an error (kIo, "sensor lost: ..."); the source is then
+//    finished and the owner opens a new one when the sensor is back.
 class DepthSource {
  public:
   virtual ~DepthSource() = default;
   virtual const SensorInfo& info() const = 0;
-  // Fills raw (width*height values) with the next frame; std::nullopt at the end of a recording.
-  // Pre: raw.size() == width * height. Allocates nothing per frame.
+  // Fills raw (width*height values) with the next frame. Pre: raw.size() == width * height.
+  // Allocates nothing per frame.
   [[nodiscard]] virtual Result<std::optional<FrameMeta>> read(std::span<std::uint16_t> raw) = 0;
   virtual int poll_fd() const { return -1; }  // for the daemon's epoll; -1 = always ready
+  virtual bool live() const noexcept { return false; }
+  virtual std::uint64_t frames_dropped() const noexcept { return 0; }  // overwritten before read()
 };
 
 }  // namespace fm
