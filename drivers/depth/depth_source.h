@@ -52,6 +52,10 @@ class DepthSource {
   virtual int poll_fd() const { return -1; }  // for the daemon's epoll; -1 = always ready
   virtual bool live() const noexcept { return false; }
   virtual std::uint64_t frames_dropped() const noexcept { return 0; }  // overwritten before read()
+  // A live sensor streams only between start_stream() and stop_stream() (a scan): no USB
+  // traffic or CPU spent while the appliance waits. Recordings ignore both.
+  [[nodiscard]] virtual Status start_stream() { return {}; }
+  virtual void stop_stream() noexcept {}
 };
 
 }  // namespace fm

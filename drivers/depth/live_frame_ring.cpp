@@ -64,6 +64,12 @@ Result<std::optional<FrameMeta>> LiveFrameRing::pop(std::span<std::uint16_t> out
   return std::optional<FrameMeta>{m};
 }
 
+void LiveFrameRing::clear() noexcept {
+  std::lock_guard lock(mu_);
+  head_ = count_ = 0;
+  t0_ = -1.0;
+}
+
 std::uint64_t LiveFrameRing::dropped() const noexcept {
   std::lock_guard lock(mu_);
   return dropped_;

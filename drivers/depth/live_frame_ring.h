@@ -51,6 +51,8 @@ class LiveFrameRing {
   // Consumer (the event loop): the oldest frame, nullopt if none waits; an error once fail()ed.
   Result<std::optional<FrameMeta>> pop(std::span<std::uint16_t> out);
   int fd() const noexcept { return efd_; }
+  // Drops whatever waits (frames of an earlier stream), uncounted.
+  void clear() noexcept;
   std::uint64_t dropped() const noexcept;
 
  private:
