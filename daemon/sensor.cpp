@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <system_error>
 
-#include "drivers/depth/fakenect_recording.h"
+#include "drivers/depth/freenect_source.h"
 
 namespace fm::daemon {
 namespace {
@@ -27,10 +27,22 @@ Result<SensorManager> SensorManager::open(const std::string& spec, const std::st
     if (!K) return std::move(K).error();
     m.replay_.intrinsics = *K;
   }
+  if (spec == "freenect" || spec.starts_with("freenect:")) {
+    m.live_ = true;
+    m.serial_ = spec.size() > 9 ? spec.substr(9) : std::string();
+    m.info_.model = "kinect1";
+    m.info_.source = m.serial_.empty() ? "libfreenect" : "libfreenect serial " + m.serial_;
+    if (m.replay_.intrinsics) {
+      m.info_.intrinsics = *m.replay_.intrinsics;
+      m.info_.intrinsics_source = "given";
+    }
+    (void)m.try_open();  // absent now: the service retries
+    return m;
+  }
   if (!spec.starts_with("replay:")) {
     return make_error(ErrorCode::kUnsupported, "sensor '" + spec +
-                                                   "': the live drivers (freenect, openni2, auto) are not in this build yet "
-                                                   "(issue 17); use sensor = replay:DIR");
+                                                   "': OpenNI2 (openni2, oni:FILE) and auto are not in this build yet "
+                                                   "(issue 17); use replay:DIR or freenect");
   }
   const fs::path dir = spec.substr(7);
   std::error_code ec;
@@ -51,7 +63,36 @@ Result<SensorManager> SensorManager::open(const std::string& spec, const std::st
   return m;
 }
 
+Status SensorManager::try_open() {
+  if (!live_ || current_) return {};
+  FreenectConfig fc;
+  fc.serial = serial_;
+  auto src = make_freenect_source(fc);
+  if (!src) {
+    last_error_ = src.error().message;
+    return std::move(src).error();
+  }
+  if (!same_format((*src)->info(), info_) && !replay_.intrinsics) {
+    // The Kinect's format is fixed (640x480 disparity, the default intrinsics): cannot differ.
+    last_error_ = "the sensor's frame format differs from the one the scan buffers were sized for";
+    return make_error(ErrorCode::kUnsupported, last_error_);
+  }
+  current_ = std::move(*src);
+  last_error_.clear();
+  return {};
+}
+
+void SensorManager::lost(const std::string& why) {
+  if (!live_) return;
+  current_.reset();
+  last_error_ = why;
+}
+
 Result<DepthSource*> SensorManager::begin_scan() {
+  if (live_) {
+    if (!current_) return make_error(ErrorCode::kNotFound, "no sensor: " + (last_error_.empty() ? std::string("not found") : last_error_));
+    return current_.get();
+  }
   current_.reset();
   const fs::path& dir = recordings_[next_];
   next_ = (next_ + 1) % recordings_.size();

@@ -1,15 +1,19 @@
-// The daemon's sensor, chosen by the `sensor` setting. What this build can open:
-//   replay:DIR  a fakenect recording (DIR/INDEX.txt), replayed from its first frame for every
-//               scan; or a folder of recordings (DIR/*/INDEX.txt), one per scan in name order,
-//               starting again after the last.
-//   freenect, openni2, auto: the live drivers (Kinect v1, Xtion/Orbbec) are not built yet
-//               (issue 17); opening them is an error that says so.
+// The daemon's sensor, chosen by the `sensor` setting:
+//   replay:DIR        a fakenect recording (DIR/INDEX.txt), replayed from its first frame for
+//                     every scan; or a folder of recordings (DIR/*/INDEX.txt), one per scan in
+//                     name order, starting again after the last.
+//   freenect[:SERIAL] a Kinect v1 through libfreenect (live), by camera serial or the first one.
+//   openni2[:URI], oni:FILE, auto: OpenNI2 devices and .oni playback (issue 17, being built);
+//                     asking for them is an error that says so.
+// A live sensor is opened at start; if it is absent or lost, the daemon runs on without it
+// ("no sensor"), and the service retries every few seconds (try_open).
 // Every recording of a folder must have the frame size, encoding and intrinsics of the first:
 // the scan buffers are sized for it once, at start.
 #pragma once
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,25 +25,43 @@ namespace fm::daemon {
 
 class SensorManager {
  public:
-  // Checks the spec and reads the first recording's format (for the buffers' sizes).
+  // Checks the spec; reads the first recording's format, or tries the live sensor (its
+  // absence is not an error: available() false, last_error() says why).
   // intrinsics_file: a calibrated sensor's ("" = the recording's own or the defaults).
   static Result<SensorManager> open(const std::string& spec, const std::string& intrinsics_file = {});
 
-  // The format every scan's frames have.
-  const SensorInfo& info() const noexcept { return info_; }
   const std::string& spec() const noexcept { return spec_; }
+  bool is_live() const noexcept { return live_; }
+  // The format every scan's frames have (a live sensor's, even while it is absent: the
+  // Kinect v1's 640x480 disparity and default intrinsics).
+  const SensorInfo& info() const noexcept { return info_; }
 
-  // The source for the next scan (a replay restarts; the next recording of a folder).
-  // Errors: the recording's own, or kInvalidArgument if its format differs from info().
+  // Live: the open sensor, or nullptr.
+  DepthSource* live_source() noexcept { return current_ && live_ ? current_.get() : nullptr; }
+  bool available() const noexcept { return !live_ || current_ != nullptr; }
+  const std::string& last_error() const noexcept { return last_error_; }
+  // Live: opens the sensor if it is closed. Errors: why it cannot be opened (kept in last_error()).
+  Status try_open();
+  // Live: the sensor failed or vanished; it is closed until try_open() succeeds.
+  void lost(const std::string& why);
+
+  // The source for the next scan (a replay restarts; the next recording of a folder; the live
+  // sensor). Errors: the recording's own; kInvalidArgument if its format differs from
+  // info(); kNotFound "no sensor: ..." for an absent live sensor.
   Result<DepthSource*> begin_scan();
-  void end_scan() noexcept { current_.reset(); }
+  void end_scan() noexcept {
+    if (!live_) current_.reset();
+  }
 
  private:
   std::string spec_;
+  bool live_ = false;
   std::vector<std::filesystem::path> recordings_;
   std::size_t next_ = 0;
   SensorInfo info_;
   ReplayOptions replay_;
+  std::string serial_;
+  std::string last_error_;
   std::unique_ptr<DepthSource> current_;
 };
 

@@ -103,7 +103,7 @@ Service::~Service() {
 }
 
 Status Service::attach(std::uint64_t watchdog_usec) {
-  for (auto* t : {&housekeeping_, &watchdog_, &frame_timer_, &head_timer_}) {
+  for (auto* t : {&housekeeping_, &watchdog_, &frame_timer_, &head_timer_, &sensor_retry_, &sensor_timeout_}) {
     auto made = TimerFd::create();
     if (!made) return std::move(made).error();
     t->emplace(std::move(*made));
@@ -122,6 +122,21 @@ Status Service::attach(std::uint64_t watchdog_usec) {
       });
       !s) {
     return s;
+  }
+  if (sensor_.is_live()) {
+    if (auto s = loop_.add(sensor_retry_->fd(), EPOLLIN, [this](std::uint32_t) { on_sensor_retry(); }); !s) return s;
+    if (auto s = sensor_retry_->arm(3000, 3000); !s) return s;  // a bounded retry while the sensor is absent
+    if (auto s = loop_.add(sensor_timeout_->fd(), EPOLLIN, [this](std::uint32_t) {
+          if (sensor_timeout_->consume() == 0) return;
+          char why[96];
+          std::snprintf(why, sizeof why, "sensor lost: no frame for %.1f s", cfg_.sensor_timeout_s);
+          sensor_lost(why);
+        });
+        !s) {
+      return s;
+    }
+    watch_sensor();
+    if (!sensor_.available()) log(LogLevel::kWarning, "no sensor yet (%s): retrying every 3 s", sensor_.last_error().c_str());
   }
   if (watchdog_usec > 0) {
     if (auto s = loop_.add(watchdog_->fd(), EPOLLIN, [this](std::uint32_t) { on_watchdog(); }); !s) return s;
@@ -417,8 +432,67 @@ void Service::end_scan_source() {
   scan_->source_ended = true;
   (void)frame_timer_->disarm();
   (void)head_timer_->disarm();
+  if (sensor_timeout_) (void)sensor_timeout_->disarm();
+  if (DepthSource* live = sensor_.live_source(); live != nullptr) live->stop_stream();
   sensor_.end_scan();
   scan_->source = nullptr;
+}
+
+void Service::watch_sensor() {
+  DepthSource* src = sensor_.live_source();
+  if (src == nullptr || watched_sensor_fd_ >= 0) return;
+  if (loop_.add(src->poll_fd(), EPOLLIN, [this](std::uint32_t) { on_sensor(); })) {
+    watched_sensor_fd_ = src->poll_fd();
+    log(LogLevel::kInfo, "sensor: %s (%s)", src->info().source.c_str(), src->info().model.c_str());
+  }
+}
+
+void Service::on_sensor_retry() {
+  (void)sensor_retry_->consume();
+  if (sensor_.available()) return;
+  if (sensor_.try_open()) {
+    log(LogLevel::kNotice, "the sensor is back");
+    watch_sensor();
+  }
+}
+
+void Service::sensor_lost(const std::string& why) {
+  if (watched_sensor_fd_ >= 0) loop_.remove(watched_sensor_fd_);
+  watched_sensor_fd_ = -1;
+  (void)sensor_timeout_->disarm();
+  log(LogLevel::kWarning, "%s", why.c_str());
+  if (scan_ && !scan_->source_ended) {
+    end_scan_source();
+    worker_.stop_scan(StopReason::kSensorLost);
+    set_state(State::kProcessing);
+  }
+  sensor_.lost(why);
+}
+
+// A live sensor's frames: while a scan captures, into free ring slots for the worker (none free:
+// read into the spare and dropped, counted); otherwise read and discarded so that the sensor's
+// own ring stays fresh. Bounded per wake-up.
+void Service::on_sensor() {
+  for (int k = 0; k < 16; ++k) {
+    DepthSource* src = sensor_.live_source();
+    if (src == nullptr) return;
+    const bool capturing = scan_ && !scan_->source_ended && (state_ == State::kWaitingForHead || state_ == State::kCapturing);
+    const bool have_slot = capturing && !free_slots_.empty();
+    const int slot = have_slot ? free_slots_.back() : -1;
+    auto meta = src->read(have_slot ? ring_.slot(slot) : ring_.spare());
+    if (!meta) return sensor_lost(meta.error().message);
+    if (!meta->has_value()) return;
+    if (!capturing) continue;
+    ++scan_->frames_read;
+    (void)sensor_timeout_->arm(static_cast<std::int64_t>(cfg_.sensor_timeout_s * 1000.0), 0);
+    if (!have_slot || !worker_.submit_frame(slot, (*meta)->time_s)) {
+      ++scan_->frames_dropped;
+      ++frames_dropped_total_;
+      continue;
+    }
+    free_slots_.pop_back();
+    ++scan_->in_flight;
+  }
 }
 
 void Service::on_worker() {
@@ -437,7 +511,7 @@ void Service::on_worker() {
           (void)head_timer_->disarm();
           set_state(State::kCapturing);
         }
-        if (cfg_.replay_rate_hz <= 0 && (state_ == State::kWaitingForHead || state_ == State::kCapturing)) feed_frames(1);
+        if (!sensor_.is_live() && cfg_.replay_rate_hz <= 0 && (state_ == State::kWaitingForHead || state_ == State::kCapturing)) feed_frames(1);
         break;
       case WorkerEvent::Type::kCaptureComplete:
         if (!scan_) break;
@@ -456,7 +530,12 @@ void Service::on_worker() {
           owner = scan_->owner_uid;
           body["user_id"] = scan_->job.user.value;
           body["frames_read"] = scan_->frames_read;
-          body["frames_dropped"] = scan_->frames_dropped;
+          std::uint64_t ring_drops = 0;
+          if (DepthSource* live = sensor_.live_source(); live != nullptr) {
+            ring_drops = live->frames_dropped() - scan_->ring_dropped_at_start;
+            frames_dropped_total_ += ring_drops;
+          }
+          body["frames_dropped"] = static_cast<std::uint64_t>(scan_->frames_dropped) + ring_drops;
         }
         if (e.scan.value != 0) {
           body["scan_id"] = e.scan.value;
@@ -549,7 +628,10 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
                  {"fy", si.intrinsics.fy},
                  {"cx", si.intrinsics.cx},
                  {"cy", si.intrinsics.cy},
-                 {"intrinsics_source", si.intrinsics_source}};
+                 {"intrinsics_source", si.intrinsics_source},
+                 {"live", sensor_.is_live()},
+                 {"available", sensor_.available()}};
+  if (!sensor_.available()) j["sensor"]["last_error"] = sensor_.last_error();
   if (si.gravity_cam) {
     constexpr double kDeg = 180.0 / 3.14159265358979323846;
     const Vec3& g = *si.gravity_cam;
@@ -647,7 +729,14 @@ std::string Service::op_scan_start(const Client& c, const proto::Request& r) {
       static_cast<long long>(u->id.value));
   set_state(State::kWaitingForHead);
   (void)head_timer_->arm(static_cast<std::int64_t>(cfg_.head_wait_s * 1000.0), 0);
-  if (cfg_.replay_rate_hz > 0) {
+  if (sensor_.is_live()) {
+    if (auto st = (*src)->start_stream(); !st) {
+      sensor_lost("sensor lost: " + st.error().message);
+      return proto::error_reply(r.id, Code::kNoSensor, st.error().message);
+    }
+    scan_->ring_dropped_at_start = (*src)->frames_dropped();
+    (void)sensor_timeout_->arm(static_cast<std::int64_t>(cfg_.sensor_timeout_s * 1000.0), 0);  // frames come on_sensor()
+  } else if (cfg_.replay_rate_hz > 0) {
     const auto period_ms = std::max<std::int64_t>(1, static_cast<std::int64_t>(1000.0 / cfg_.replay_rate_hz));
     (void)frame_timer_->arm(period_ms, period_ms);
   } else {

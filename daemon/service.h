@@ -83,6 +83,7 @@ class Service {
     bool source_ended = false;
     int in_flight = 0;            // frames handed to the worker, not back yet
     int frames_read = 0, frames_dropped = 0;
+    std::uint64_t ring_dropped_at_start = 0;  // a live sensor's own drops before this scan
   };
 
   static const char* state_name(State s) noexcept;
@@ -97,6 +98,10 @@ class Service {
   void on_housekeeping();
   void on_watchdog();
   void on_frame_timer();
+  void on_sensor();
+  void on_sensor_retry();
+  void sensor_lost(const std::string& why);
+  void watch_sensor();
   void on_worker();
   void feed_frames(int max_frames);
   void end_scan_source();
@@ -131,6 +136,8 @@ class Service {
   const Notifier& notifier_;
   int listen_fd_ = -1;
   std::optional<TimerFd> housekeeping_, watchdog_, frame_timer_, head_timer_;  // made by attach()
+  std::optional<TimerFd> sensor_retry_, sensor_timeout_;  // live sensors: re-open; no frame for sensor_timeout_s
+  int watched_sensor_fd_ = -1;
   std::map<int, Client> clients_;
   std::vector<int> free_slots_;
   State state_ = State::kIdle;

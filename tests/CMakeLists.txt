@@ -134,6 +134,7 @@ if(FM_BUILD_DAEMON)
       LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150)
     target_compile_definitions(fm_test_daemon_e2e PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
+      FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
       FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
     add_dependencies(fm_test_daemon_e2e facemorphd)

@@ -418,6 +418,94 @@ TEST(Daemon, DefaultSocketIsForItsGroupOnlyAndTheWatchdogIsFed) {
   EXPECT_EQ(d.terminate(T(30)), 0);
 }
 
+// The Kinect path through libfreenect itself: the daemon with sensor=freenect runs against
+// libfreenect's fakenect build (LD_LIBRARY_PATH=<libdir>/fakenect, FAKENECT_PATH=recording),
+// which replays the recording behind the real API, paced by its time stamps. The 10 Hz copy
+// gives the pipeline 100 ms a frame, so that no frame is dropped on the host.
+DaemonOptions fakenect_daemon(const fs::path& dir, const fs::path& recording, int scan_frames) {
+  DaemonOptions o = with_models(test_daemon(dir, recording));
+  o.sensor = "freenect";
+  o.settings.push_back("scan_frames=" + std::to_string(scan_frames));
+  o.env["LD_LIBRARY_PATH"] = FM_FAKENECT_LIBDIR;
+  o.env["FAKENECT_PATH"] = recording.string();
+  return o;
+}
+
+json scan_once(const DaemonOptions& o, const std::string& name) {
+  Daemon d(o);
+  if (!d.wait_ready(T(30))) return json{{"daemon", d.log()}};
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", name}})["user_id"];
+  (void)c.call("subscribe");
+  (void)c.call("scan.start", {{"user", u}});
+  auto ev = c.event("scan", T(120));
+  json out = ev ? *ev : json{{"no_event", d.log()}};
+  out["daemon_log"] = d.log();
+  (void)d.terminate(T(30));
+  return out;
+}
+
+TEST(Daemon, ScansThroughLibfreenectLikeTheReplayOfTheSameRecording) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "a");
+  fs::create_directories(dir.path() / "b");
+  // 45 frames from the first fused: the capture completes before the 50-frame recording ends.
+  const json live = scan_once(fakenect_daemon(dir.path() / "a", recordings().person_10hz, 45), "Kai");
+  DaemonOptions rep = with_models(test_daemon(dir.path() / "b", recordings().person_10hz));
+  rep.settings.push_back("scan_frames=45");
+  const json replay = scan_once(rep, "Kai");
+  ASSERT_EQ(replay.value("outcome", std::string()), "stored") << replay.dump();
+  const long long dropped = live.value("frames_dropped", -1LL);
+  std::fprintf(stderr, "freenect (fakenect, 10 Hz): %lld frames read, %lld dropped\n", live.value("frames_read", -1LL), dropped);
+  if (!std::string(FM_EMULATOR).empty()) {
+    // Under qemu the pipeline is 10-30x slower than the sensor: frames are dropped (counted, as
+    // they must be), and what is left may not make a trusted scan.
+    EXPECT_GE(dropped, 0) << live.dump();
+    return;
+  }
+  ASSERT_EQ(live.value("outcome", std::string()), "stored") << live.dump();
+  EXPECT_EQ(dropped, 0);
+  // The live path times frames by their arrival, the replay by the recording's stamps (the
+  // Kalman filter's dt differs by the arrival jitter): the same frames, close results. 1 % is
+  // several times the spread of repeated scans of one head (the repeatability study: 0.1 mm of
+  // surface, a few 0.1 % of the measurements) and far below the fattening step between visits.
+  for (const char* k : {"morpho_e", "morpho_g", "annuli", "ab", "d_eye_mm"}) {
+    const double a = live["scan"][k].get<double>(), b = replay["scan"][k].get<double>();
+    std::fprintf(stderr, "  %s: freenect / replay - 1 = %+.3f %%\n", k, 100.0 * (a / b - 1.0));
+    EXPECT_NEAR(a / b, 1.0, 0.01) << k << ": freenect " << a << ", replay " << b;
+  }
+}
+
+TEST(Daemon, AKinectThatGoesAwayEndsTheScanAndComesBack) {
+  TempDir dir;
+  // Longer than the recording: fakenect's stream ends mid-scan, as an unplugged Kinect's would.
+  DaemonOptions o = fakenect_daemon(dir.path(), recordings().person, 400);
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Lee"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  auto ev = c.event("scan", T(60));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  EXPECT_EQ((*ev)["outcome"], "sensor_lost") << ev->dump();
+  json st = c.call("status");
+  EXPECT_TRUE(st.value("ok", false));  // the daemon serves on
+  EXPECT_FALSE(st["sensor"]["available"].get<bool>()) << st.dump();
+  EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
+  EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u);  // nothing stored
+  // The retry (every 3 s) finds it again (fakenect starts its recording over).
+  bool back = false;
+  for (int i = 0; i < 100 && !back; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    back = c.call("status")["sensor"]["available"].get<bool>();
+  }
+  EXPECT_TRUE(back) << d.log();
+  EXPECT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  EXPECT_TRUE(c.event("scan", T(60)).has_value());
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
 // A notify receiver that never reads (its queue full after a datagram or two) must not stall
 // the loop: sd_notify messages are sent without blocking and dropped when they do not fit.
 TEST(Daemon, ANotifyReceiverThatDoesNotReadCannotStallTheLoop) {

@@ -62,6 +62,24 @@ void write_nobody(const fs::path& dir, int frames) {
   if (!w->finish()) std::abort();
 }
 
+// A copy of a recording's depth frames (hard links) with the time stamps of `fps`.
+void retime(const fs::path& src, const fs::path& dst, double fps) {
+  fs::create_directories(dst);
+  std::ifstream in(src / "INDEX.txt");
+  std::string line, index;
+  int i = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != 'd') continue;
+    char name[96];
+    std::snprintf(name, sizeof name, "d-%f-%u.pgm", i / fps, static_cast<unsigned>(i) * 2000000u);
+    fs::create_hard_link(src / line, dst / name);
+    index += std::string(name) + "\n";
+    ++i;
+  }
+  fs::copy_file(src / "facemorph.json", dst / "facemorph.json");
+  std::ofstream(dst / "INDEX.txt") << index;
+}
+
 }  // namespace
 
 TempDir::TempDir() {
@@ -85,6 +103,7 @@ const Recordings& recordings() {
     out.person = out.root / "1-person";  // a folder is replayed in name order, one per scan
     out.nobody = out.root / "2-nobody";
     out.nobody_long = dir.path() / "nobody_long";
+    out.person_10hz = dir.path() / "person_10hz";
     fs::create_directories(out.root);
     tools::HeadChoice c;
     c.subject_seed = 4;
@@ -96,6 +115,7 @@ const Recordings& recordings() {
     spec.acq.frames = 50;  // the whole left-right turn, three times faster than the 150-frame protocol
     spec.acq.seed = 3;
     if (!tools::write_simulated_recording(*head, spec, out.person)) std::abort();
+    retime(out.person, out.person_10hz, 10.0);
     write_nobody(out.nobody, 10);
     write_nobody(out.nobody_long, 45);
     return out;
@@ -149,6 +169,23 @@ Daemon::Daemon(const DaemonOptions& o, NotifyListener* notify) : socket_(o.socke
   static int counter = 0;
   log_ = o.state_dir.parent_path() / ("daemon-" + std::to_string(++counter) + ".log");
   std::vector<std::string> args = split(FM_EMULATOR, '|');
+  // Under qemu-user the guest's environment comes from -E options too: a variable the test sets
+  // for the daemon is passed that way (LD_LIBRARY_PATH joined to the emulator's own).
+  if (!args.empty()) {
+    for (const auto& [k, v] : o.env) {
+      bool merged = false;
+      for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+        if (args[i] == "-E" && args[i + 1].rfind(k + "=", 0) == 0) {
+          args[i + 1] = k + "=" + v + ":" + args[i + 1].substr(k.size() + 1);
+          merged = true;
+        }
+      }
+      if (!merged) {
+        args.push_back("-E");
+        args.push_back(k + "=" + v);
+      }
+    }
+  }
   args.push_back(FM_FACEMORPHD);
   const fs::path empty_conf = o.state_dir.parent_path() / "empty.conf";
   { std::ofstream(empty_conf) << ""; }

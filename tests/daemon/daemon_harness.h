@@ -35,8 +35,9 @@ class TempDir {
 //   root/1-person  a generated head turning +-40 deg in 50 frames (the protocol, 3x faster)
 //   root/2-nobody  10 frames of a wall and nobody
 //   nobody_long    45 frames of nobody (1.5 s at 30 Hz: for the head-wait timeout)
+//   person_10hz    1-person's frames, time-stamped 100 ms apart (fakenect paces by them)
 struct Recordings {
-  fs::path root, person, nobody, nobody_long;
+  fs::path root, person, nobody, nobody_long, person_10hz;
 };
 const Recordings& recordings();
 

@@ -23,4 +23,16 @@ if out=$(systemd-analyze verify "$tmp/broken.service" 2>&1) && [ -z "$out" ]; th
 else
   echo "ok: the broken unit is reported ($out)"
 fi
+# The udev rules: every rule line is KEY=="value" matches followed by assignments, for the USB
+# ids the sensors have (udevadm has no offline verify in Debian 12's systemd 252).
+rules=$src/60-facemorph.rules
+if [ -f "$rules" ]; then
+  bad_lines=$(grep -v '^#' "$rules" | grep -v '^$' | grep -Ev '^SUBSYSTEM=="[a-z]+"(, (ATTR\{[a-zA-Z]+\}|KERNEL)=="[][0-9a-z|*-]+")*, GROUP="facemorph", MODE="0660"$' || true)
+  if [ -n "$bad_lines" ]; then echo "FAIL: udev rule lines: $bad_lines"; fail=1; else echo "ok: udev rules well-formed"; fi
+  for id in '"045e".*02ae' '"045e".*02b0' '"1d27".*0600' '"1d27".*0601' '"1d27".*0609' '"2bc5"' 'gpiochip'; do
+    grep -Eq "$id" "$rules" && echo "ok: udev: $id" || { echo "FAIL: udev: no rule for $id"; fail=1; }
+  done
+else
+  echo "FAIL: $rules is missing"; fail=1
+fi
 exit $fail
