@@ -143,3 +143,8 @@ if(FM_BUILD_DAEMON)
            ${PROJECT_SOURCE_DIR}/systemd $<TARGET_FILE:facemorphd>)
   set_tests_properties(daemon.units PROPERTIES LABELS daemon)
 endif()
+
+# The status LEDs (issue 17 section 4): the table and the controller over time on the fake.
+fm_add_test(fm_test_leds
+  SOURCES drivers/leds/led_pattern_test.cpp drivers/leds/led_table_test.cpp drivers/leds/led_controller_test.cpp
+  LIBS fm_drv_leds LABELS drivers)
