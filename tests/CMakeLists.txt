@@ -144,7 +144,9 @@ if(FM_BUILD_DAEMON)
   set_tests_properties(daemon.units PROPERTIES LABELS daemon)
 endif()
 
-# The status LEDs (issue 17 section 4): the table and the controller over time on the fake.
+# The status LEDs (issue 17 section 4): the table, the controller over time and whole scans on
+# the fake.
 fm_add_test(fm_test_leds
   SOURCES drivers/leds/led_pattern_test.cpp drivers/leds/led_table_test.cpp drivers/leds/led_controller_test.cpp
+          drivers/leds/led_scan_timeline_test.cpp drivers/leds/capture_hint_test.cpp
   LIBS fm_drv_leds LABELS drivers)
