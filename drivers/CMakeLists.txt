@@ -4,7 +4,7 @@ add_library(fm_drv_depth depth/fakenect_recording.cpp depth/live_frame_ring.cpp)
 target_link_libraries(fm_drv_depth PUBLIC fm_algo_core PRIVATE fm_storage_files nlohmann_json::nlohmann_json fm_warnings)
 
 # drivers/leds: StatusLeds (the hardware's small interface), the pure LedController and state
-# table, and the log, none and fake implementations (issue 17 section 4).
+# table, and the gpiod (libgpiod 1.6), log, none and fake implementations (issue 17 section 4).
 add_library(fm_drv_leds leds/led_pattern.cpp leds/led_table.cpp leds/led_controller.cpp leds/status_leds.cpp
-                        leds/fake_leds.cpp leds/capture_hint.cpp)
-target_link_libraries(fm_drv_leds PUBLIC fm_algo_core PRIVATE fm_warnings)
+                        leds/fake_leds.cpp leds/led_config.cpp leds/gpiod_leds.cpp leds/capture_hint.cpp)
+target_link_libraries(fm_drv_leds PUBLIC fm_algo_core PRIVATE PkgConfig::GPIOD fm_warnings)

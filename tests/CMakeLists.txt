@@ -144,9 +144,17 @@ if(FM_BUILD_DAEMON)
   set_tests_properties(daemon.units PROPERTIES LABELS daemon)
 endif()
 
-# The status LEDs (issue 17 section 4): the table, the controller over time and whole scans on
-# the fake.
+# The status LEDs (issue 17 section 4): the table, the controller over time, whole scans on the
+# fake, the configuration keys, and the gpiod backend against the real libgpiod (no chip here).
 fm_add_test(fm_test_leds
   SOURCES drivers/leds/led_pattern_test.cpp drivers/leds/led_table_test.cpp drivers/leds/led_controller_test.cpp
           drivers/leds/led_scan_timeline_test.cpp drivers/leds/capture_hint_test.cpp
+          drivers/leds/led_config_test.cpp drivers/leds/gpiod_leds_test.cpp
   LIBS fm_drv_leds LABELS drivers)
+# The gpiod backend on a gpio-sim chip: root, configfs and the gpio-sim module (the board or a
+# CI VM). Skipped (exit 77) where /sys/kernel/config/gpio-sim is absent, as on the build machines.
+add_executable(fm_test_leds_gpio_sim drivers/leds/gpiod_leds_sim_test.cpp)
+target_link_libraries(fm_test_leds_gpio_sim PRIVATE fm_drv_leds PkgConfig::GPIOD GTest::gtest fm_warnings)
+add_test(NAME fm_test_leds_gpio_sim COMMAND fm_test_leds_gpio_sim --gtest_brief=1)
+set_tests_properties(fm_test_leds_gpio_sim PROPERTIES LABELS "drivers;hw-sim" SKIP_RETURN_CODE 77)
+fm_no_qemu(fm_test_leds_gpio_sim NO_QEMU "a gpio-sim chip is a device of the running kernel, made as root through configfs: run it natively on the board")

@@ -7,6 +7,12 @@ find_package(SQLite3 3.37 REQUIRED)             # imported target SQLite::SQLite
 find_package(PkgConfig REQUIRED)
 # libfreenect: the fakenect replay test links the real API (its fakenect build replays recordings).
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+# libgpiod: the status LEDs (drivers/leds/gpiod_leds.cpp). Debian 12 ships 1.6, whose API 2.x
+# replaced entirely (line requests, settings objects): refuse a 2.x rather than fail to compile.
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET "libgpiod>=1.6")
+if(GPIOD_VERSION VERSION_GREATER_EQUAL 2)
+  message(FATAL_ERROR "libgpiod ${GPIOD_VERSION} found: drivers/leds uses the libgpiod 1.6 API (Debian 12's libgpiod-dev)")
+endif()
 if(FM_BUILD_TOOLS OR FM_BUILD_DAEMON)
   find_package(CLI11 2.1 REQUIRED)
 endif()
