@@ -34,8 +34,8 @@ class StatusLeds {
     (void)state;
     (void)now_ms;
   }
-  // One line for status and the start-up log: "gpiod gpiochip0 [pinctrl-bcm2711]: green=17
-  // amber=27 red=!22", "none", "log".
+  // One line for status and the start-up log: "gpiod gpiochip0 [pinctrl-bcm2711]
+  // green:17,amber:27,red:!22", "none", "log".
   virtual std::string describe() const = 0;
 };
 
