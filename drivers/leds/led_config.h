@@ -58,8 +58,9 @@ const std::array<const char*, 3>& led_config_keys() noexcept;
 bool is_led_config_key(std::string_view key) noexcept;
 
 // One setting, from the file's text. Errors (kInvalidArgument) name the key, the value and
-// what is wrong, in daemon/config.cpp's form: "led_lines = 'green:x': line offset 'x' is not a
-// number (want e.g. green:17,amber:27,red:22)". A key that is not an LED key: kNotFound.
+// what is wrong, in daemon/config.cpp's form: "led_lines = 'blue:5': unknown LED role 'blue'
+// (want green, amber or red)". A key that is not an LED key: kNotFound. On an error cfg is
+// left as it was.
 Status apply_led_setting(LedConfig& cfg, std::string_view key, std::string_view value);
 
 // The value of an LED key as the file would hold it (for --check-config; round-trips through

@@ -69,7 +69,7 @@ LedLevels levels_at(const LedPattern& p, std::int64_t elapsed_ms) noexcept;
 // nullopt if none ever does (only kOff and kOn waves). Pre: is_valid(p), elapsed_ms >= 0.
 std::optional<std::int64_t> next_change(const LedPattern& p, std::int64_t elapsed_ms) noexcept;
 
-// One line a person (or a log) reads: "green blinks 1000/500 ms, amber off, red on".
+// One line a person (or a log) reads: "green blinks 500 ms every 1000 ms, amber off, red on".
 std::string describe(const LedPattern& p);
 
 }  // namespace fm
