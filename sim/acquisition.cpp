@@ -118,7 +118,7 @@ Trajectory make_trajectory(const AcquisitionParams& p, const FaceLandmarks& lm) 
 }
 
 SessionRenderer::SessionRenderer(const TriMesh& head, const FaceLandmarks& lm, const AcquisitionParams& acq,
-                                 const KinectParams& kinect)
+                                 const KinectParams& kinect, const HeadExtras& extras)
     : head_(head), acq_(acq), traj_(make_trajectory(acq, lm)), head_cam_(head.num_vertices()), sim_(kinect) {
   // Rigid with the head above the chin, still below the shoulders' top, blended on the neck.
   const double y_head = lm.chin.y() - 0.02, y_torso = lm.chin.y() - 0.11;
@@ -129,6 +129,17 @@ SessionRenderer::SessionRenderer(const TriMesh& head, const FaceLandmarks& lm, c
   head_face_labels_.reserve(head.faces.size());
   for (const Face& f : head.faces) head_face_labels_.push_back(generated ? face_region(region, f) : PixelLabel::kFace);
   if (acq.clutter.hair && generated) build_hair(lm);
+  if (!extras.hair_face.empty()) {
+    FM_ASSERT(extras.hair_face.size() == head.faces.size(), "SessionRenderer: one hair flag per head face");
+    for (std::size_t f = 0; f < head.faces.size(); ++f) {
+      (extras.hair_face[f] ? beard_faces_ : skin_faces_).push_back(head.faces[f]);
+      (extras.hair_face[f] ? beard_labels_ : skin_labels_).push_back(head_face_labels_[f]);
+    }
+  }
+  if (!extras.worn.faces.empty()) {
+    worn_.mesh = extras.worn;
+    worn_.cam.resize(worn_.mesh.num_vertices());
+  }
   build_props(lm);
   if (acq.wall) {
     const double z = lm.nose_tip.z() - acq.wall_behind_m, h = std::max(1.5, 1.2 * acq.wall_behind_m);
@@ -219,11 +230,20 @@ void SessionRenderer::pose_head(int frame) {
 
 void SessionRenderer::render(int frame, std::span<std::uint16_t> raw) {
   const ClutterParams& c = acq_.clutter;
-  std::array<SceneMesh, 6> scene{};
+  std::array<SceneMesh, 8> scene{};
   std::size_t n = 0;
   if (c.person_in(frame)) {
     pose_head(frame);
-    scene[n++] = SceneMesh{head_cam_, head_.faces, {head_face_labels_, PixelLabel::kFace}, SurfaceMaterial::kSkin};
+    if (beard_faces_.empty()) {
+      scene[n++] = SceneMesh{head_cam_, head_.faces, {head_face_labels_, PixelLabel::kFace}, SurfaceMaterial::kSkin};
+    } else {
+      scene[n++] = SceneMesh{head_cam_, skin_faces_, {skin_labels_, PixelLabel::kFace}, SurfaceMaterial::kSkin};
+      scene[n++] = SceneMesh{head_cam_, beard_faces_, {beard_labels_, PixelLabel::kFace}, SurfaceMaterial::kHair};
+    }
+    if (!worn_.cam.empty()) {
+      pose_prop(worn_, Eigen::Isometry3d(traj_.T_world_head[static_cast<std::size_t>(frame)]));
+      scene[n++] = SceneMesh{worn_.cam, worn_.mesh.faces, {{}, PixelLabel::kOther}, SurfaceMaterial::kSkin};
+    }
   }
   if (!wall_faces_.empty()) scene[n++] = SceneMesh{wall_cam_, wall_faces_, {{}, PixelLabel::kBackground}, SurfaceMaterial::kSkin};
   if (c.person_in(frame) && !hair_faces_.empty()) {

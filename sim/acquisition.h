@@ -69,12 +69,21 @@ struct Trajectory {
 
 Trajectory make_trajectory(const AcquisitionParams& p, const FaceLandmarks& lm);
 
+// What a head carries beyond its skin (the foreign heads of sim/foreign_head.h): an object worn
+// rigidly with the head (glasses frames: rendered, labelled kOther, not part of the true head)
+// and the head faces the sensor sees as hair (a beard: SurfaceMaterial::kHair, depth lost in
+// patches, noisier where seen). Empty: none, and the frames are the same bytes as without.
+struct HeadExtras {
+  TriMesh worn;                          // head frame, metres
+  std::vector<std::uint8_t> hair_face;   // per head face: 1 = seen as hair; empty = none
+};
+
 // Renders the frames of a session, reusing its buffers (no allocation after construction).
 class SessionRenderer {
  public:
   // Borrows head (metres, head frame) for its lifetime.
   SessionRenderer(const TriMesh& head, const FaceLandmarks& lm, const AcquisitionParams& acq,
-                  const KinectParams& kinect);
+                  const KinectParams& kinect, const HeadExtras& extras = {});
 
   const Trajectory& trajectory() const noexcept { return traj_; }
   int num_frames() const noexcept { return static_cast<int>(traj_.time_s.size()); }
@@ -104,6 +113,10 @@ class SessionRenderer {
   std::vector<double> weight_;     // per vertex: 1 moves with the head, 0 stays with the torso
   std::vector<Vec3> head_cam_;     // posed head, camera frame
   std::vector<PixelLabel> head_face_labels_;
+  // With a beard (HeadExtras::hair_face): the head's faces split into skin and hair, with labels.
+  std::vector<Face> skin_faces_, beard_faces_;
+  std::vector<PixelLabel> skin_labels_, beard_labels_;
+  Prop worn_;
   std::vector<Vec3> wall_cam_;
   std::vector<Face> wall_faces_;
   std::vector<Vec3> hair_rest_;    // per head vertex (only hair vertices used): the cap, head frame

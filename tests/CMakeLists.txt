@@ -55,8 +55,15 @@ fm_add_test(fm_test_storage_files
 target_compile_definitions(fm_test_storage_files PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
-          sim/session_clutter_test.cpp sim/session_allocation_test.cpp
+          sim/session_clutter_test.cpp sim/session_allocation_test.cpp sim/implicit_mesher_test.cpp
+          sim/session_extras_test.cpp
   LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim COST 100)
+# Two 60k-vertex foreign heads (some millions of field evaluations: ~3 s here, minutes under
+# qemu); plain double arithmetic and seeded std::mt19937, nothing that differs on aarch64.
+fm_add_test(fm_test_sim_foreign
+  SOURCES sim/foreign_head_test.cpp
+  LIBS fm_sim fm_algo_mesh LABELS sim
+  NO_QEMU "two 60k-vertex foreign heads take minutes under qemu; the generator is plain double arithmetic")
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()

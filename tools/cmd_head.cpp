@@ -31,15 +31,14 @@ int write_series(const HeadOptions& o) {
   std::error_code ec;
   std::filesystem::create_directories(o.series_dir, ec);
   if (ec) return fail("cannot create " + o.series_dir + ": " + ec.message());
-  sim::HeadParams p;
-  p.sex = o.head.sex == "m" ? sim::Sex::kMale : sim::Sex::kFemale;
-  p.identity_seed = o.head.subject_seed;
-  p.size = o.head.size;
-  const auto series = sim::fattening_series(p, 10);
-  for (std::size_t k = 0; k < series.size(); ++k) {
+  for (int k = 0; k < 10; ++k) {  // fat = k / 9, as sim::fattening_series(p, 10)
+    HeadChoice c = o.head;
+    c.fat = k / 9.0;
+    auto head = load_head(c);
+    if (!head) return fail(head.error().message);
     const std::filesystem::path dir(o.series_dir);
-    if (auto s = write_ply(dir / ("head_fat" + std::to_string(k) + ".ply"), series[k].mesh); !s) return fail(s.error().message);
-    if (auto s = write_landmarks_json(dir / ("landmarks_fat" + std::to_string(k) + ".json"), series[k].landmarks); !s) {
+    if (auto s = write_ply(dir / ("head_fat" + std::to_string(k) + ".ply"), head->mesh); !s) return fail(s.error().message);
+    if (auto s = write_landmarks_json(dir / ("landmarks_fat" + std::to_string(k) + ".json"), head->landmarks); !s) {
       return fail(s.error().message);
     }
   }
@@ -71,6 +70,9 @@ void add_head_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<HeadOptions>();
   CLI::App* sub = app.add_subcommand("head", "generate an anatomical head with its true landmarks");
   sub->add_option("--subject-seed", o->head.subject_seed, "identity")->capture_default_str();
+  sub->add_option("--family", o->head.family, "ours (sim/head_generator) or foreign (sim/foreign_head)")
+      ->check(CLI::IsMember({"ours", "foreign"}))
+      ->capture_default_str();
   sub->add_option("--sex", o->head.sex, "f or m")->check(CLI::IsMember({"f", "m"}))->capture_default_str();
   sub->add_option("--fat", o->head.fat, "adiposity 0..1")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   sub->add_option("--size", o->head.size, "overall scale 0.8..1.2")->check(CLI::Range(0.8, 1.2))->capture_default_str();

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "algo/mesh/mesh_checks.h"
+#include "sim/foreign_head.h"
 #include "sim/head_generator.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
@@ -11,6 +12,10 @@ namespace fm::tools {
 
 void add_head_options(CLI::App& sub, HeadChoice& c) {
   auto* seed = sub.add_option("--subject-seed", c.subject_seed, "identity of the generated head")->capture_default_str();
+  sub.add_option("--family", c.family, "generator: ours (sim/head_generator, the models' training family) or foreign "
+                                       "(sim/foreign_head, never trained on)")
+      ->check(CLI::IsMember({"ours", "foreign"}))
+      ->capture_default_str();
   sub.add_option("--sex", c.sex, "f or m")->check(CLI::IsMember({"f", "m"}))->capture_default_str();
   sub.add_option("--fat", c.fat, "adiposity 0..1")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   sub.add_option("--size", c.size, "overall scale 0.8..1.2")->check(CLI::Range(0.8, 1.2))->capture_default_str();
@@ -32,6 +37,31 @@ Result<HeadModel> load_head(const HeadChoice& c) {
     out.mesh = std::move(*mesh);
     out.landmarks = *lm;
     out.description = "head " + c.head_path;
+    return out;
+  }
+  if (c.family == "foreign") {
+    sim::ForeignHeadParams fp;
+    fp.seed = c.subject_seed;
+    fp.male = c.sex == "m";
+    fp.fat = c.fat;
+    fp.size = c.size;
+    sim::ForeignHead h = sim::generate_foreign_head(fp);
+    out.mesh = std::move(h.mesh);
+    out.landmarks = h.landmarks;
+    out.extras.worn = std::move(h.glasses);
+    if (h.identity.beard != sim::Beard::kNone) out.extras.hair_face = std::move(h.beard_face);
+    static constexpr const char* kNose[] = {"straight", "hooked", "snub", "broad"};
+    static constexpr const char* kChin[] = {"average", "receding", "prominent"};
+    static constexpr const char* kEyes[] = {"average", "deep-set", "prominent"};
+    static constexpr const char* kBeard[] = {"none", "full", "goatee"};
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "foreign head (seed %u, %s, fat %.2f, size %.2f, cell %.2f mm; nose %s, chin %s, eyes %s%s, beard %s%s)",
+                  c.subject_seed, c.sex.c_str(), c.fat, c.size, h.cell_m * 1e3, kNose[static_cast<int>(h.identity.nose)],
+                  kChin[static_cast<int>(h.identity.chin)], kEyes[static_cast<int>(h.identity.eyes)],
+                  h.identity.epicanthic_fold ? ", epicanthic fold" : "", kBeard[static_cast<int>(h.identity.beard)],
+                  h.identity.glasses ? ", glasses" : "");
+    out.description = buf;
     return out;
   }
   sim::HeadParams p;

@@ -9,10 +9,12 @@
 
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
+#include "sim/acquisition.h"
 
 namespace fm::tools {
 
 struct HeadChoice {
+  std::string family = "ours";  // ours (sim/head_generator) | foreign (sim/foreign_head, never in a model's training)
   std::uint32_t subject_seed = 1;
   std::string sex = "f";
   double fat = 0.0;
@@ -24,6 +26,7 @@ struct HeadModel {
   TriMesh mesh;
   FaceLandmarks landmarks;
   std::string description;  // e.g. "generated head (seed 3, f, fat 0.50, size 1.00)"
+  sim::HeadExtras extras;   // foreign heads: glasses, beard (what the sensor sees beyond the skin)
 };
 
 void add_head_options(CLI::App& sub, HeadChoice& choice);

@@ -160,7 +160,7 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
     return make_error(ErrorCode::kInvalidArgument, "--empty-frames must be below --frames");
   }
   const bool labels = spec.labels || has_clutter(spec);
-  sim::SessionRenderer renderer(head.mesh, head.landmarks, acq, kinect);
+  sim::SessionRenderer renderer(head.mesh, head.landmarks, acq, kinect, head.extras);
   nlohmann::ordered_json extra;
   extra["simulated"] = true;
   extra["simulation"] = {{"head", head.description}, {"noise", spec.noise},   {"background", spec.background},

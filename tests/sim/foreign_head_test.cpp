@@ -1,0 +1,151 @@
+// The foreign heads (sim/foreign_head.h): a clean mesh of a topology of its own, landmarks by
+// their definitions, identities outside our generator's span. One coarse head (4 mm lattice)
+// is shared by the suite, so that it stays cheap under qemu.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <set>
+
+#include "algo/mesh/closest_point.h"
+#include "algo/mesh/mesh_checks.h"
+#include "algo/mesh/mesh_topology.h"
+#include "sim/foreign_head.h"
+#include "sim/head_generator.h"
+
+namespace fm::sim {
+namespace {
+
+ForeignHeadParams coarse(std::uint32_t seed, bool male) {
+  ForeignHeadParams p;
+  p.seed = seed;
+  p.male = male;
+  p.fat = 0.4;
+  p.cell_m = 0.004;
+  return p;
+}
+
+const ForeignHead& head() {
+  static const ForeignHead h = generate_foreign_head(coarse(7, true));
+  return h;
+}
+
+// The same identity without the warp and the accessories: the construction's own geometry.
+const ForeignHead& plain_head() {
+  static const ForeignHead h = [] {
+    ForeignHeadParams p = coarse(7, true);
+    p.warp = false;
+    p.accessories = false;
+    return generate_foreign_head(p);
+  }();
+  return h;
+}
+
+TEST(ForeignHead, IsACleanFaceMeshOfItsOwnTopology) {
+  const ForeignHead& h = head();
+  const MeshTopology topo(h.mesh);
+  const MeshReport r = check_mesh(h.mesh, topo);
+  EXPECT_TRUE(r.is_clean_face_mesh()) << r.summary();
+  // Not our generator's fixed template: another vertex count (and a lattice, not meridians).
+  const GeneratedHead ours = generate_head({Sex::kMale, 7, 0.4, 1.0});
+  EXPECT_NE(h.mesh.num_vertices(), ours.mesh.num_vertices());
+  // The one boundary loop is the cut below the shoulders, far below the chin.
+  double top_of_boundary = -1.0;
+  for (VertexId v : topo.boundary_loops().front()) top_of_boundary = std::max(top_of_boundary, h.mesh.vertices[ix(v)].y());
+  EXPECT_LT(top_of_boundary, h.landmarks.chin.y() - 0.12);
+}
+
+TEST(ForeignHead, LandmarksFollowTheirDefinitions) {
+  const ForeignHead& h = head();
+  const FaceLandmarks& lm = h.landmarks;
+  // On the skin: the mesh's vertices lie on the exact surface, so a landmark is off the mesh
+  // by at most the chord sag of its triangle, e^2 / (8 R): 4 mm lattice edges (< 4 mm, up to
+  // 1.5x where the lattice is stretched near the cornea's 7.8 mm radius) -> below 0.6 mm.
+  for (const Vec3* p : {&lm.left_eye, &lm.right_eye, &lm.nose_tip, &lm.chin}) {
+    EXPECT_LT(closest_point_on_mesh(h.mesh, *p).distance, 6e-4);
+  }
+  // Eyes: straight in front (+z) of the eyeball centre.
+  for (const auto& [eye, centre] : {std::pair{lm.left_eye, h.left_eyeball_centre}, std::pair{lm.right_eye, h.right_eyeball_centre}}) {
+    EXPECT_NEAR(eye.x(), centre.x(), 1e-12);
+    EXPECT_NEAR(eye.y(), centre.y(), 1e-12);
+  }
+  // Eyes open: without the warp the point in front of the centre is the corneal apex, 12 mm
+  // (eyeball) + 2.2 mm (corneal rise) in front, times the head's scale -- not a lid, which
+  // would be farther (the lids' front is 14.5 mm out) or, closed, on the skin.
+  const ForeignHead& u = plain_head();
+  const double scale = u.identity.stature;  // size 1
+  EXPECT_NEAR(u.landmarks.left_eye.z() - u.left_eyeball_centre.z(), 0.0142 * scale, 1e-6);
+  EXPECT_NEAR(u.landmarks.right_eye.z() - u.right_eyeball_centre.z(), 0.0142 * scale, 1e-6);
+  // The warp moved the face (the family reaches beyond any model's span) by millimetres.
+  EXPECT_GT((u.landmarks.nose_tip - lm.nose_tip).norm() + (u.landmarks.chin - lm.chin).norm(), 5e-4);
+  EXPECT_GT(lm.left_eye.x(), 0.0);  // the subject's left is +x
+  // IPD: the identity's, times the overall size (1 here).
+  EXPECT_NEAR((lm.left_eye - lm.right_eye).norm(), h.identity.ipd_m, 0.004);
+  // Nose tip: no vertex within 15 mm is more anterior (beyond the chord sag).
+  for (const Vec3& v : h.mesh.vertices) {
+    if ((v - lm.nose_tip).norm() < 0.015) {
+      EXPECT_LE(v.z(), lm.nose_tip.z() + 1e-7);
+    }
+  }
+  // Chin: on the mid-sagittal plane, below the mouth, the most anterior midline point within
+  // 5 mm above and below it.
+  EXPECT_EQ(lm.chin.x(), 0.0);
+  EXPECT_LT(lm.chin.y(), lm.nose_tip.y() - 0.04);
+  for (const Vec3& v : h.mesh.vertices) {
+    if (std::abs(v.x()) < 0.002 && std::abs(v.y() - lm.chin.y()) < 0.005 && v.z() > 0.0) {
+      EXPECT_LE(v.z(), lm.chin.z() + 1e-3);
+    }
+  }
+}
+
+TEST(ForeignHead, IdentitiesReachBeyondOurGenerator) {
+  std::set<int> noses, chins, eyes;
+  double ipd_min = 1.0, ipd_max = 0.0;
+  int folds = 0, glasses = 0, beards_f = 0, beards_m = 0;
+  for (std::uint32_t s = 1; s <= 200; ++s) {
+    const bool male = s % 2 == 0;
+    const ForeignIdentity id = draw_foreign_identity(s, male);
+    noses.insert(static_cast<int>(id.nose));
+    chins.insert(static_cast<int>(id.chin));
+    eyes.insert(static_cast<int>(id.eyes));
+    ipd_min = std::min(ipd_min, id.ipd_m);
+    ipd_max = std::max(ipd_max, id.ipd_m);
+    folds += id.epicanthic_fold;
+    glasses += id.glasses;
+    (male ? beards_m : beards_f) += id.beard != Beard::kNone;
+  }
+  EXPECT_EQ(noses.size(), 4u);
+  EXPECT_EQ(chins.size(), 3u);
+  EXPECT_EQ(eyes.size(), 3u);
+  // Our generator clips the IPD to 55..70 mm (head_generator.h); these go beyond on both sides.
+  EXPECT_LT(ipd_min, 0.055);
+  EXPECT_GT(ipd_max, 0.070);
+  EXPECT_GT(folds, 20);
+  EXPECT_GT(glasses, 20);
+  EXPECT_EQ(beards_f, 0);
+  EXPECT_GT(beards_m, 10);
+  // Deterministic: the same seed draws the same identity.
+  EXPECT_EQ(draw_foreign_identity(5, true).ipd_m, draw_foreign_identity(5, true).ipd_m);
+}
+
+TEST(ForeignHead, AccessoriesAreApartFromTheSkin) {
+  const ForeignHead& h = head();
+  EXPECT_EQ(h.beard_face.size(), h.mesh.num_faces());
+  const ForeignIdentity id = draw_foreign_identity(7, true);
+  if (id.glasses) {
+    EXPECT_FALSE(h.glasses.faces.empty());
+    // The frames float in front of the skin: no frame vertex lies on or inside it.
+    for (const Vec3& g : h.glasses.vertices) EXPECT_GT(closest_point_on_mesh(h.mesh, g).distance, 1e-3);
+  } else {
+    EXPECT_TRUE(h.glasses.faces.empty());
+  }
+  const int beard = static_cast<int>(std::count(h.beard_face.begin(), h.beard_face.end(), 1));
+  EXPECT_EQ(beard > 0, id.beard != Beard::kNone);
+  // Accessories off: neither glasses nor a beard.
+  EXPECT_TRUE(plain_head().glasses.faces.empty());
+  EXPECT_EQ(std::count(plain_head().beard_face.begin(), plain_head().beard_face.end(), 1), 0);
+}
+
+}  // namespace
+}  // namespace fm::sim
