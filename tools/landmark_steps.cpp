@@ -48,24 +48,7 @@ Result<LoadedModel> load_shape_model(const std::string& explicit_path) {
 
 std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits& limits) {
   std::vector<std::string> out;
-  char buf[160];
-  if (fit.rms_m > limits.max_rms_m) {
-    std::snprintf(buf, sizeof buf, "model fit residual %.2f mm > %.2f mm", fit.rms_m * 1e3, limits.max_rms_m * 1e3);
-    out.emplace_back(buf);
-  }
-  if (fit.inlier_share < limits.min_inlier_share) {
-    std::snprintf(buf, sizeof buf, "only %.0f %% of the model's face region found the mesh (< %.0f %%)",
-                  100 * fit.inlier_share, 100 * limits.min_inlier_share);
-    out.emplace_back(buf);
-  }
-  for (std::size_t j = 0; j < 4; ++j) {
-    if (!fit.projected[j]) {
-      out.emplace_back(std::string(kNames[j]) + " is off the mesh");
-    } else if (fit.confidence[j] < limits.min_confidence) {
-      std::snprintf(buf, sizeof buf, "%s confidence %.2f < %.2f", kNames[j], fit.confidence[j], limits.min_confidence);
-      out.emplace_back(buf);
-    }
-  }
+  for (const ssm::FitDoubt& d : ssm::assess_fit(fit, limits)) out.push_back(d.text());
   return out;
 }
 

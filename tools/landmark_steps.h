@@ -9,6 +9,7 @@
 
 #include "algo/core/result.h"
 #include "algo/ssm/fit_shape_model.h"
+#include "algo/ssm/fit_trust.h"
 #include "algo/ssm/shape_model.h"
 
 namespace fm::tools {
@@ -27,14 +28,10 @@ struct LoadedModel {
 };
 Result<LoadedModel> load_shape_model(const std::string& explicit_path);
 
-// When a fit is not trusted (the landmarks would be guesses).
-struct TrustLimits {
-  double max_rms_m = 0.002;          // the scan is not a face like the model's, or the fit is off
-  double min_inlier_share = 0.45;    // too little of the model's face region found the scan
-  double min_confidence = 0.3;       // a landmark's neighbourhood did not fit
-};
+// When a fit is not trusted (the landmarks would be guesses): the rule of algo/ssm/fit_trust.h.
+using TrustLimits = ssm::TrustLimits;
 
-// Reasons not to trust the fit (empty = trusted), one short phrase each.
+// Reasons not to trust the fit (empty = trusted), one short phrase each (ssm::assess_fit).
 std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits& limits = {});
 
 // {"rms_mm", "inlier_share", "iterations", "scale", "confidence": {...}, "projection_mm": {...}}

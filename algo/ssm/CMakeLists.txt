@@ -3,5 +3,6 @@
 add_library(fm_algo_ssm
   similarity.cpp
   shape_model.cpp
-  fit_shape_model.cpp)
+  fit_shape_model.cpp
+  fit_trust.cpp)
 target_link_libraries(fm_algo_ssm PUBLIC fm_algo_mesh PRIVATE fm_algo_surface fm_warnings)
