@@ -33,6 +33,7 @@ struct ScanOptions {
   HeadFinderOptions head;
   bool json = false;
   double min_fused_share = 0.5;
+  MeasurementParams params;
 };
 
 int fail(const std::string& what, int status) {
@@ -79,7 +80,7 @@ int run_scan(const ScanOptions& o) {
     doubts.push_back(fit.error().message);
   }
   Result<FaceMeasurements> m = make_error(ErrorCode::kNotFound, "not measured");
-  MeasurementParams p;
+  const MeasurementParams& p = o.params;
   double measure_ms = 0.0;
   if (doubts.empty()) {
     const auto t_measure = Clock::now();
@@ -88,10 +89,15 @@ int run_scan(const ScanOptions& o) {
     measure_ms = ms_since(t_measure);
     if (!m) doubts.push_back(m.error().message);
   }
+  // An AB whose path does not run below the chin is not the paper's AB: the scan reports it,
+  // flagged, and does not count it as trusted; the other three measurements stand.
+  const std::string ab_doubt = m ? ab_path_doubt(*m) : std::string("not measured");
   prof["measure_ms"] = measure_ms;
   prof["after_last_frame_ms"] = prof["poisson_ms"].get<double>() + prof["trim_ms"].get<double>() + fit_ms + measure_ms;
   quality["trusted"] = doubts.empty();
   quality["reasons"] = doubts;
+  quality["ab_trusted"] = doubts.empty() && ab_doubt.empty();
+  if (!ab_doubt.empty()) quality["ab_reason"] = ab_doubt;
   if (!o.profile_json.empty()) {
     if (auto s = write_file_atomic(o.profile_json, prof.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);
   }
@@ -114,6 +120,7 @@ int run_scan(const ScanOptions& o) {
               fit->rms_m * 1e3, 100 * fit->inlier_share, fit->confidence[0], fit->confidence[1], fit->confidence[2],
               fit->confidence[3]);
   std::printf("%s", measurements_to_text(*m).c_str());
+  if (!ab_doubt.empty()) std::printf("AB is not trusted: %s\n", ab_doubt.c_str());
   return kExitOk;
 }
 
@@ -128,6 +135,12 @@ void add_scan_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--profile-json", o->profile_json, "write frame counts and stage timings");
   sub->add_option("--model", o->model, std::string("shape model file (default: $") + kShapeModelEnv + ", then next to the binary)");
   sub->add_flag("--json", o->json, "print one JSON object: the keys of features --json, plus landmarks_fitted and quality");
+  sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye (the paper's Figure 6)")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
+  sub->add_option("--lambda-chin", o->params.lambda_chin, "AB: chin sphere radius / D_eye (the paper's Figure 6)")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
   add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_scan(*o); }; });
 }

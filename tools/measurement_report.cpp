@@ -32,6 +32,8 @@ nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const Mea
   j["morpho_g_curve_mm"] = curve_mm(m.morpho_g_curve_m);
   j["ab_points"] = nlohmann::ordered_json::array({point(m.ab.points[0]), point(m.ab.points[1])});
   j["ab_path_lowest_below_chin_mm"] = m.ab.path_lowest_below_chin_m * 1e3;
+  j["ab_path_below_chin"] = m.ab.below_chin;  // false: not the paper's AB (crosses the lips or cheeks)
+  j["ab_lambda"] = {{"nose", m.ab.lambda_nose}, {"chin", m.ab.lambda_chin}};
   j["geodesic_method"] = geodesic_method_name(m.geodesic);
   j["params"] = {{"steps", p.steps},
                  {"k_e", p.k_e},
@@ -58,13 +60,22 @@ std::string measurements_to_text(const FaceMeasurements& m) {
                 "Morpho_E   %8.2f mm    %7.4f x D_eye\n"
                 "Morpho_G   %8.2f mm    %7.4f x D_eye   (%s geodesics)\n"
                 "Annuli     %8.1f mm2   %7.4f x D_eye^2\n"
-                "AB         %8.2f mm    %7.4f x D_eye   (path lowest %.1f mm below the chin)\n"
+                "AB         %8.2f mm    %7.4f x D_eye   (lambda %.2f / %.2f, path lowest %.1f mm below the chin%s)\n"
                 "snapped    eyes %.2f / %.2f mm, nose %.2f mm, chin %.2f mm\n",
                 m.d_eye_m * 1e3, m.morpho_e_m * 1e3, m.morpho_e(), m.morpho_g_m * 1e3, m.morpho_g(),
                 geodesic_method_name(m.geodesic), m.annuli_m2 * 1e6, m.annuli(), m.ab.length_m * 1e3,
-                m.ab_normalised(), m.ab.path_lowest_below_chin_m * 1e3, m.landmarks.snap_distance_m[0] * 1e3,
+                m.ab_normalised(), m.ab.lambda_nose, m.ab.lambda_chin, m.ab.path_lowest_below_chin_m * 1e3,
+                m.ab.below_chin ? "" : ": NOT below the chin, not the paper's AB", m.landmarks.snap_distance_m[0] * 1e3,
                 m.landmarks.snap_distance_m[1] * 1e3, m.landmarks.snap_distance_m[2] * 1e3,
                 m.landmarks.snap_distance_m[3] * 1e3);
+  return buf;
+}
+
+std::string ab_path_doubt(const FaceMeasurements& m) {
+  if (m.ab.below_chin) return {};
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "the AB_{%.2f,%.2f} path does not pass below the chin (its lowest point is %.1f mm above it)",
+                m.ab.lambda_nose, m.ab.lambda_chin, -m.ab.path_lowest_below_chin_m * 1e3);
   return buf;
 }
 

@@ -202,6 +202,9 @@ Result<AbResult> FaceMeasurer::ab(const SnappedLandmarks& lm, const MeasurementP
   double lowest = std::min(best_height[0], best_height[1]);
   for (VertexId v : path_) lowest = std::min(lowest, (mesh_.vertices[ix(v)] - L.chin).dot(frame.up));
   out.path_lowest_below_chin_m = -lowest;
+  out.below_chin = out.path_lowest_below_chin_m > 0.0;
+  out.lambda_nose = p.lambda_nose;
+  out.lambda_chin = p.lambda_chin;
   return out;
 }
 

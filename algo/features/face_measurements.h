@@ -23,8 +23,12 @@ struct MeasurementParams {
   double k_g = 1.65;                  // R_G = k_g * D_eye (Morpho_G)
   double k_annulus_inner = 1.4;       // Annuli between k_inner * D_eye ...
   double k_annulus_outer = 1.55;      // ... and k_outer * D_eye
-  double lambda_nose = 1.6;           // AB: sphere of lambda_nose * D_eye around the nose tip
-  double lambda_chin = 1.6;           // AB: sphere of lambda_chin * D_eye around the chin
+  // AB: spheres of lambda_nose * D_eye around the nose tip and lambda_chin * D_eye around the
+  // chin. Default: the paper's Figure 6, AB_{1.7,1.4}, whose path runs under the chin through
+  // the neck (its text's 1.6 / 1.6 puts the points on the cheeks of realistic adult heads and
+  // the path across the lips: DESIGN.md).
+  double lambda_nose = 1.7;
+  double lambda_chin = 1.4;
   GeodesicMethod geodesic = GeodesicMethod::kExact;
   double max_snap_m = 0.005;          // landmarks farther than this from the surface are refused
 };
@@ -41,6 +45,11 @@ struct AbResult {
   // > 0: the path passes below the chin (through the neck). From an edge path that follows the
   // geodesic within about one edge length.
   double path_lowest_below_chin_m = 0.0;
+  // The paper's AB runs through the neck under the chin; a path that does not pass below the
+  // chin (path_lowest_below_chin_m <= 0: it crosses the lips or the cheeks) is not that
+  // measurement, and a scan must not count it as trusted.
+  bool below_chin = false;
+  double lambda_nose = 0.0, lambda_chin = 0.0;  // the parameters it was measured with
 };
 
 struct FaceMeasurements {

@@ -78,7 +78,10 @@ TEST(FaceMeasurements, SphereMatchesAnalyticValues) {
   const double annuli = kPi * (std::pow(1.55 * D, 2) - std::pow(1.4 * D, 2));
   EXPECT_NEAR(m.annuli_m2, annuli, 2e-3 * annuli);
   // AB: great-circle arc between the two points where the spheres meet.
-  const double ab = analytic_ab(R, m.landmarks.on_surface.nose_tip, m.landmarks.on_surface.chin, 1.6 * D, 1.6 * D);
+  const double ab = analytic_ab(R, m.landmarks.on_surface.nose_tip, m.landmarks.on_surface.chin, p.lambda_nose * D,
+                                p.lambda_chin * D);
+  EXPECT_EQ(m.ab.lambda_nose, p.lambda_nose);  // the parameters are kept with the measurement
+  EXPECT_EQ(m.ab.lambda_chin, p.lambda_chin);
   EXPECT_NEAR(m.ab.length_m, ab, 0.005 * ab);
   EXPECT_GT(m.ab.points[0].x(), 0.0);  // the subject's left is +x
   EXPECT_LT(m.ab.points[1].x(), 0.0);
@@ -166,9 +169,9 @@ TEST(FaceMeasurements, InvariantUnderRigidMotionAndScaling) {
 TEST(FaceMeasurements, SimpleHeadAbPathRunsUnderTheChin) {
   const sim::SimpleHead head = sim::make_simple_head();
   FaceMeasurer measurer(head.mesh);
-  MeasurementParams p;
-  p.lambda_nose = 1.7;  // the paper's Figure 6 caption: AB_{1.7,1.4}
-  p.lambda_chin = 1.4;
+  MeasurementParams p;  // the default: the paper's Figure 6 caption, AB_{1.7,1.4}
+  EXPECT_EQ(p.lambda_nose, 1.7);
+  EXPECT_EQ(p.lambda_chin, 1.4);
   auto r = measurer.measure(head.landmarks, p);
   ASSERT_TRUE(r.ok()) << r.error().message;
   std::printf("simple head: D_eye %.1f mm, morpho_e %.1f mm, morpho_g %.1f mm, annuli %.0f mm2, ab %.1f mm, "
@@ -176,6 +179,14 @@ TEST(FaceMeasurements, SimpleHeadAbPathRunsUnderTheChin) {
               r->d_eye_m * 1e3, r->morpho_e_m * 1e3, r->morpho_g_m * 1e3, r->annuli_m2 * 1e6, r->ab.length_m * 1e3,
               r->ab.path_lowest_below_chin_m * 1e3);
   EXPECT_GT(r->ab.path_lowest_below_chin_m, 0.0);
+  EXPECT_TRUE(r->ab.below_chin);
+  // The text's 1.6 / 1.6 on the same head: the points rise to the cheeks and the path crosses
+  // the face above the chin, which the flag says.
+  p.lambda_nose = p.lambda_chin = 1.6;
+  auto t = measurer.measure(head.landmarks, p);
+  ASSERT_TRUE(t.ok()) << t.error().message;
+  EXPECT_EQ(t->ab.below_chin, t->ab.path_lowest_below_chin_m > 0.0);
+  EXPECT_EQ(t->ab.lambda_nose, 1.6);
 }
 
 TEST(FaceMeasurements, RefusesWhenTheSphereReachesTheBoundary) {
