@@ -1,18 +1,33 @@
-// facemorph landmark-study --out-csv FILE [--subjects 20] [--seed-base 1] [--work DIR]
-//                          [--frames 150] [--model FILE] [--json]
-// Automatic labelling and the full scan on simulated subjects (issue 7, "What it must show"):
-// per subject, a generated head (identity seed seed-base + i, sex alternating, fat uniform in
-// [0, 1] and size uniform in [0.9, 1.1] from std::mt19937(seed-base)) is recorded by the
-// simulated Kinect v1, reconstructed, labelled by the shape model, and measured. The automatic
-// landmarks are mapped into the true head's frame by the rigid ICP of compare_surfaces and
-// compared with the true ones; the four measurements on the scan (automatic landmarks) are
-// compared with those on the true head (true landmarks). One CSV row per subject, which
-// `facemorph study --csv FILE --icc morpho_e_true:morpho_e_scan ...` turns into ICC(2,1).
-// The default seeds (1..) are disjoint from the model's training seeds (100000..).
+// facemorph landmark-study --out-csv FILE [--subjects 20] [--families ours,foreign]
+//                          [--seed-base 1] [--foreign-seed-base 1] [--work DIR] [--frames 150]
+//                          [--model FILE] [--lambda-nose 1.7] [--lambda-chin 1.4] [--json-out FILE]
+// Automatic labelling and the full scan on simulated subjects (issue 7; issue 14: on two
+// families, every time). Per subject, a head -- from our generator (family "ours", the one the
+// shape model and the pose model are built from) or from the foreign generator (family
+// "foreign", sim/foreign_head.h, never in any model's training) -- with sex alternating, fat
+// uniform in [0, 1] and size uniform in [0.9, 1.1] (std::mt19937 per family), is recorded by
+// the simulated Kinect v1, reconstructed, labelled by the shape model fit, judged by the same
+// rule as `scan` (frames fused, fit doubts, the measurements; an AB whose path does not run
+// below the chin is flagged on its own), and measured. The automatic landmarks are mapped into the true head's frame by the rigid ICP of
+// compare_surfaces and compared with the true ones; the four measurements on the scan
+// (automatic landmarks) are compared with those on the true head (true landmarks). A scan whose
+// reconstruction fails is a refused scan without landmarks, not an error of the study.
+//
+// Output: one CSV row per subject (both families), and a JSON summary per family: landmark
+// errors, trusted share, the confusion table of trust against the landmark errors (within the
+// issue's limits -- eyes 3 mm, nose tip 2 mm, chin 4 mm -- and within twice them, "gross"),
+// ICC(2,1) of the four normalised measurements (trusted scans -- for AB those whose AB is
+// trusted too --, all measured scans, and the
+// true landmarks carried over to the scans: the reconstruction's own share), the bias of each
+// measurement on the scan with the true landmarks, and where the AB path runs.
+// The default seeds (1..) are disjoint from the models' training seeds (100000.., 200000..).
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -21,13 +36,13 @@
 #include "algo/ssm/fit_shape_model.h"
 #include "algo/stats/icc.h"
 #include "algo/surface/compare_surfaces.h"
-#include "sim/head_generator.h"
 #include "storage/files/atomic_write.h"
-#include "tools/pose_steps.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
 #include "tools/landmark_steps.h"
+#include "tools/measurement_report.h"
 #include "tools/pipeline_steps.h"
+#include "tools/pose_steps.h"
 
 namespace fm::tools {
 namespace {
@@ -38,11 +53,13 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 struct StudyOptions {
-  std::string out_csv, work = "landmark-study", model;
+  std::string out_csv, work = "landmark-study", model, json_out;
   int subjects = 20;
-  std::uint32_t seed_base = 1;
+  std::vector<std::string> families{"ours", "foreign"};
+  std::uint32_t seed_base = 1, foreign_seed_base = 1;
   int frames = 150;
-  bool json = false;
+  double min_fused_share = 0.5;  // as `scan`
+  MeasurementParams params;
   HeadFinderOptions head;
 };
 
@@ -51,32 +68,99 @@ int fail(const std::string& what, int status) {
   return status;
 }
 
-constexpr const char* kMeasures[4] = {"morpho_e", "morpho_g", "annuli", "ab"};
+constexpr std::array<const char*, 4> kMeasures{"morpho_e", "morpho_g", "annuli", "ab"};
+constexpr std::array<const char*, 4> kLandmarks{"left_eye", "right_eye", "nose_tip", "chin"};
+// The issue's limits on the landmark errors (mm): eyes, eyes, nose tip, chin.
+constexpr std::array<double, 4> kLimitMm{3.0, 3.0, 2.0, 4.0};
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::array<double, 4> normalised(const FaceMeasurements& m) {
   return {m.morpho_e(), m.morpho_g(), m.annuli(), m.ab_normalised()};
 }
 
 struct Row {
-  std::string text;
-  std::array<double, 4> err_mm{};
-  double ipd_err_mm = 0.0, norm_eye = 0.0, fit_ms = 0.0, after_ms = 0.0;
-  bool measured = false;
-  std::array<double, 4> truth{}, scan{}, scan_true_lm{};
-  bool measured_true_lm = false;
+  std::string family, sex, reasons;
+  std::uint32_t seed = 0;
+  double fat = 0.0, size = 0.0;
+  int frames_total = 0, frames_fused = 0;
+  bool reconstructed = false, has_landmarks = false, trusted = false, ab_trusted = false;
+  std::array<double, 4> err_mm{kNaN, kNaN, kNaN, kNaN};
+  double ipd_true_mm = kNaN, ipd_scan_mm = kNaN, fit_rms_mm = kNaN, inlier_share = kNaN, fit_ms = kNaN;
+  std::array<double, 4> confidence{kNaN, kNaN, kNaN, kNaN};
+  std::array<double, 4> truth{kNaN, kNaN, kNaN, kNaN}, scan{kNaN, kNaN, kNaN, kNaN}, scan_true_lm{kNaN, kNaN, kNaN, kNaN};
+  bool measured = false, measured_true_lm = false;
+  double ab_lowest_true_mm = kNaN, ab_lowest_scan_mm = kNaN, ab_lowest_truelm_mm = kNaN;
+
+  bool within(double factor) const {
+    for (std::size_t k = 0; k < 4; ++k) {
+      if (!(err_mm[k] <= factor * kLimitMm[k])) return false;
+    }
+    return true;
+  }
 };
 
-Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, const pose::FaceModel* face, int i,
-                        std::mt19937& rng) {
+std::string num(double v, const char* fmt = "%.4f") {
+  if (!std::isfinite(v)) return "NA";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+std::string csv_safe(std::string s) {
+  for (char& c : s) {
+    if (c == ',' || c == '"' || c == '\n') c = ' ';
+  }
+  return s;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
+  return s;
+}
+
+// Measures `lm` on `mesh`; returns the normalised measurements and the AB path's lowest point.
+struct Measured {
+  bool ok = false;
+  std::array<double, 4> value{kNaN, kNaN, kNaN, kNaN};
+  double ab_lowest_mm = kNaN;
+  bool ab_below_chin = false;
+  std::string error;
+};
+
+Measured measure(FaceMeasurer& m, const FaceLandmarks& lm, const MeasurementParams& p) {
+  Measured out;
+  auto r = m.measure(lm, p);
+  if (!r) {
+    out.error = r.error().message;
+    return out;
+  }
+  out.ok = true;
+  out.value = normalised(*r);
+  out.ab_lowest_mm = r->ab.path_lowest_below_chin_m * 1e3;
+  out.ab_below_chin = r->ab.below_chin;
+  if (!r->ab.below_chin) out.error = ab_path_doubt(*r);
+  return out;
+}
+
+Result<Row> run_subject(const StudyOptions& o, const std::string& family, const ssm::ShapeModel& model,
+                        const pose::FaceModel* face, int i, std::mt19937& rng) {
   std::uniform_real_distribution<double> fat_d(0.0, 1.0), size_d(0.9, 1.1);
   HeadChoice c;
-  c.subject_seed = o.seed_base + static_cast<std::uint32_t>(i);
+  c.family = family;
+  c.subject_seed = (family == "foreign" ? o.foreign_seed_base : o.seed_base) + static_cast<std::uint32_t>(i);
   c.sex = i % 2 == 0 ? "f" : "m";
   c.fat = fat_d(rng);
   c.size = size_d(rng);
+  Row r;
+  r.family = family;
+  r.seed = c.subject_seed;
+  r.sex = c.sex;
+  r.fat = c.fat;
+  r.size = c.size;
   auto head = load_head(c);
   if (!head) return std::move(head).error();
-  const fs::path dir = fs::path(o.work) / ("subject" + std::to_string(c.subject_seed));
+  const fs::path dir = fs::path(o.work) / ((family == "foreign" ? "foreign" : "subject") + std::to_string(c.subject_seed));
   std::error_code ec;
   if (!fs::exists(dir / "INDEX.txt", ec)) {
     fs::remove_all(dir, ec);
@@ -86,126 +170,257 @@ Result<Row> run_subject(const StudyOptions& o, const ssm::ShapeModel& model, con
     auto w = write_simulated_recording(*head, spec, dir);
     if (!w) return std::move(w).error();
   }
-  auto run = reconstruct_recording(dir, face);
-  if (!run) return std::move(run).error();
-  const auto t_fit = Clock::now();
-  auto fit = ssm::fit_shape_model(model, run->mesh);
-  const double fit_ms = ms_since(t_fit);
-  if (!fit) return std::move(fit).error();
   const FaceLandmarks& truth = head->landmarks;
   const double d_true = (truth.left_eye - truth.right_eye).norm();
-  auto cmp = compare_surfaces(run->mesh, head->mesh, truth.nose_tip, 1.7 * d_true);
-  if (!cmp) return std::move(cmp).error();
-  auto to_true = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a * x + cmp->t_ref_a; };
-  const FaceLandmarks& a = fit->on_target;
-  Row r;
-  r.err_mm = {(to_true(a.left_eye) - truth.left_eye).norm() * 1e3, (to_true(a.right_eye) - truth.right_eye).norm() * 1e3,
-              (to_true(a.nose_tip) - truth.nose_tip).norm() * 1e3, (to_true(a.chin) - truth.chin).norm() * 1e3};
-  const double d_auto = (a.left_eye - a.right_eye).norm();
-  r.ipd_err_mm = (d_auto - d_true) * 1e3;
-  r.norm_eye = std::max(r.err_mm[0], r.err_mm[1]) * 1e-3 / d_true;
-  r.fit_ms = fit_ms;
-  MeasurementParams p;
+  r.ipd_true_mm = d_true * 1e3;
   FaceMeasurer true_m(head->mesh);
-  auto mt = true_m.measure(truth, p);
-  if (!mt) return make_error(mt.error().code, "true head: " + mt.error().message);
-  const auto t_measure = Clock::now();
-  FaceMeasurer scan_m(run->mesh);
-  auto ms = scan_m.measure(a, p);
-  const double measure_ms = ms_since(t_measure);
-  r.after_ms = run->profile["poisson_ms"].get<double>() + run->profile["trim_ms"].get<double>() + fit_ms + measure_ms;
-  r.truth = normalised(*mt);
-  r.measured = ms.ok();
-  if (ms) r.scan = normalised(*ms);
-  // The reconstruction's own share of the disagreement: the true landmarks carried over to the
-  // scan by the same rigid alignment (x_scan = R' (x_true - t)), as `demo` does.
-  auto back = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a.transpose() * (x - cmp->t_ref_a); };
-  auto mc = scan_m.measure({back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)}, p);
-  r.measured_true_lm = mc.ok();
-  if (mc) r.scan_true_lm = normalised(*mc);
-  const auto doubts = fit_doubts(*fit);
-  char buf[1024];
-  int n = std::snprintf(buf, sizeof buf, "%u,%s,%.4f,%.4f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.5f,%.1f,%.1f,%.3f,%.3f,%d",
-                        c.subject_seed, c.sex.c_str(), c.fat, c.size, r.err_mm[0], r.err_mm[1], r.err_mm[2], r.err_mm[3],
-                        d_true * 1e3, d_auto * 1e3, r.ipd_err_mm, r.norm_eye, fit_ms, r.after_ms, fit->rms_m * 1e3,
-                        fit->inlier_share, doubts.empty() ? 1 : 0);
-  for (std::size_t k = 0; k < 4; ++k) {
-    n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%s,%s", r.truth[k],
-                       r.measured ? std::to_string(r.scan[k]).c_str() : "NA",
-                       r.measured_true_lm ? std::to_string(r.scan_true_lm[k]).c_str() : "NA");
+  const Measured mt = measure(true_m, truth, o.params);
+  if (!mt.ok) return make_error(ErrorCode::kNumerical, "true head: " + mt.error);
+  r.truth = mt.value;
+  r.ab_lowest_true_mm = mt.ab_lowest_mm;
+  auto run = reconstruct_recording(dir, face);
+  if (!run) {
+    r.reasons = "reconstruction: " + run.error().message;
+    return r;
   }
-  r.text = buf;
+  r.reconstructed = true;
+  r.frames_total = run->profile["frames_total"].get<int>();
+  r.frames_fused = run->profile["frames_fused"].get<int>();
+  std::vector<std::string> doubts;
+  if (r.frames_fused < o.min_fused_share * r.frames_total) {
+    doubts.push_back("only " + std::to_string(r.frames_fused) + " of " + std::to_string(r.frames_total) + " frames were fused");
+  }
+  const auto t_fit = Clock::now();
+  auto fit = ssm::fit_shape_model(model, run->mesh);
+  r.fit_ms = ms_since(t_fit);
+  auto cmp = compare_surfaces(run->mesh, head->mesh, truth.nose_tip, 1.7 * d_true);
+  FaceMeasurer scan_m(run->mesh);
+  if (cmp) {
+    // The reconstruction's own share: the true landmarks carried over to the scan by the same
+    // rigid alignment (x_scan = R' (x_true - t)), as `demo` does.
+    auto back = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a.transpose() * (x - cmp->t_ref_a); };
+    const Measured mc = measure(scan_m, {back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)}, o.params);
+    r.measured_true_lm = mc.ok;
+    r.scan_true_lm = mc.value;
+    r.ab_lowest_truelm_mm = mc.ab_lowest_mm;
+  }
+  if (!fit) {
+    doubts.push_back(fit.error().message);
+    r.reasons = join(doubts);
+    return r;
+  }
+  for (const std::string& d : fit_doubts(*fit)) doubts.push_back(d);
+  r.fit_rms_mm = fit->rms_m * 1e3;
+  r.inlier_share = fit->inlier_share;
+  r.confidence = fit->confidence;
+  const FaceLandmarks& a = fit->on_target;
+  r.has_landmarks = true;
+  r.ipd_scan_mm = (a.left_eye - a.right_eye).norm() * 1e3;
+  if (cmp) {
+    auto to_true = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a * x + cmp->t_ref_a; };
+    r.err_mm = {(to_true(a.left_eye) - truth.left_eye).norm() * 1e3, (to_true(a.right_eye) - truth.right_eye).norm() * 1e3,
+                (to_true(a.nose_tip) - truth.nose_tip).norm() * 1e3, (to_true(a.chin) - truth.chin).norm() * 1e3};
+  } else {
+    doubts.push_back("(study) the scan could not be aligned with the true head: " + cmp.error().message);
+  }
+  const Measured ms = measure(scan_m, a, o.params);
+  r.measured = ms.ok;
+  r.scan = ms.value;
+  r.ab_lowest_scan_mm = ms.ab_lowest_mm;
+  if (!ms.ok) doubts.push_back(ms.error);
+  r.trusted = doubts.empty();
+  r.ab_trusted = r.trusted && ms.ab_below_chin;  // as `scan`: an AB not below the chin is flagged
+  if (ms.ok && !ms.ab_below_chin) doubts.push_back("(AB only) " + ms.error);
+  r.reasons = join(doubts);
   return r;
+}
+
+std::string csv_header() {
+  std::string h = "family,seed,sex,fat,size,frames_total,frames_fused,reconstructed";
+  for (const char* l : kLandmarks) h += std::string(",err_") + l + "_mm";
+  h += ",ipd_true_mm,ipd_scan_mm,ipd_err_mm,fit_ms,fit_rms_mm,inlier_share";
+  for (const char* l : kLandmarks) h += std::string(",conf_") + l;
+  h += ",trusted,ab_trusted";
+  for (const char* m : kMeasures) h += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
+  h += ",ab_lowest_below_chin_true_mm,ab_lowest_below_chin_scan_mm,ab_lowest_below_chin_truelm_mm,reasons\n";
+  return h;
+}
+
+std::string csv_row(const Row& r) {
+  std::string s = r.family + "," + std::to_string(r.seed) + "," + r.sex + "," + num(r.fat) + "," + num(r.size) + "," +
+                  std::to_string(r.frames_total) + "," + std::to_string(r.frames_fused) + "," + (r.reconstructed ? "1" : "0");
+  for (double e : r.err_mm) s += "," + num(e, "%.3f");
+  s += "," + num(r.ipd_true_mm, "%.3f") + "," + num(r.ipd_scan_mm, "%.3f") + "," + num(r.ipd_scan_mm - r.ipd_true_mm, "%.3f");
+  s += "," + num(r.fit_ms, "%.1f") + "," + num(r.fit_rms_mm, "%.3f") + "," + num(r.inlier_share, "%.3f");
+  for (double c : r.confidence) s += "," + num(c, "%.3f");
+  s += std::string(",") + (r.trusted ? "1" : "0") + "," + (r.ab_trusted ? "1" : "0");
+  for (std::size_t k = 0; k < 4; ++k) s += "," + num(r.truth[k], "%.6f") + "," + num(r.scan[k], "%.6f") + "," + num(r.scan_true_lm[k], "%.6f");
+  s += "," + num(r.ab_lowest_true_mm, "%.2f") + "," + num(r.ab_lowest_scan_mm, "%.2f") + "," + num(r.ab_lowest_truelm_mm, "%.2f");
+  s += "," + csv_safe(r.reasons);
+  return s;
+}
+
+nlohmann::ordered_json mean_max(const std::vector<double>& v) {
+  if (v.empty()) return {{"n", 0}};
+  double sum = 0.0, mx = 0.0;
+  for (double x : v) {
+    sum += x;
+    mx = std::max(mx, x);
+  }
+  return {{"n", v.size()}, {"mean", sum / static_cast<double>(v.size())}, {"max", mx}};
+}
+
+nlohmann::ordered_json icc_of(const std::vector<std::array<double, 2>>& pairs) {
+  if (pairs.size() < 3) return {{"n", pairs.size()}, {"error", "fewer than 3 pairs"}};
+  Eigen::MatrixXd m(static_cast<Eigen::Index>(pairs.size()), 2);
+  for (std::size_t i = 0; i < pairs.size(); ++i) m.row(static_cast<Eigen::Index>(i)) << pairs[i][0], pairs[i][1];
+  auto r = stats::icc(m);
+  if (!r) return {{"n", pairs.size()}, {"error", r.error().message}};
+  const auto& f = (*r)[stats::IccType::kIcc2];
+  return {{"n", pairs.size()}, {"icc", f.value}, {"lower", f.lower}, {"upper", f.upper}};
+}
+
+// Mean and sd of b/a - 1 (percent).
+nlohmann::ordered_json bias_of(const std::vector<std::array<double, 2>>& pairs) {
+  if (pairs.size() < 2) return {{"n", pairs.size()}};
+  double s = 0.0, s2 = 0.0;
+  for (const auto& p : pairs) {
+    const double d = 100.0 * (p[1] / p[0] - 1.0);
+    s += d;
+    s2 += d * d;
+  }
+  const auto n = static_cast<double>(pairs.size());
+  const double mean = s / n;
+  return {{"n", pairs.size()}, {"mean_pct", mean}, {"sd_pct", std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1.0)))}};
+}
+
+nlohmann::ordered_json confusion(const std::vector<Row>& rows, double factor) {
+  int tw = 0, to = 0, rw = 0, ro = 0, rn = 0;
+  for (const Row& r : rows) {
+    if (!r.has_landmarks) {
+      ++rn;
+    } else if (r.trusted) {
+      (r.within(factor) ? tw : to) += 1;
+    } else {
+      (r.within(factor) ? rw : ro) += 1;
+    }
+  }
+  return {{"limits_mm", {factor * kLimitMm[0], factor * kLimitMm[1], factor * kLimitMm[2], factor * kLimitMm[3]}},
+          {"trusted_within", tw},
+          {"trusted_over", to},
+          {"refused_within", rw},
+          {"refused_over", ro},
+          {"refused_without_landmarks", rn}};
+}
+
+nlohmann::ordered_json summary(const std::vector<Row>& rows) {
+  nlohmann::ordered_json j;
+  int reconstructed = 0, trusted = 0, landmarks = 0, ab_trusted = 0;
+  std::vector<double> fused;
+  for (const Row& r : rows) {
+    reconstructed += r.reconstructed;
+    trusted += r.trusted;
+    ab_trusted += r.ab_trusted;
+    landmarks += r.has_landmarks;
+    if (r.reconstructed) fused.push_back(r.frames_fused);
+  }
+  const auto n = static_cast<double>(rows.size());
+  j["subjects"] = rows.size();
+  j["reconstructed"] = reconstructed;
+  j["frames_fused"] = mean_max(fused);
+  j["min_frames_fused"] = fused.empty() ? 0.0 : *std::min_element(fused.begin(), fused.end());
+  j["trusted"] = trusted;
+  j["trusted_share"] = n > 0 ? trusted / n : 0.0;
+  j["ab_trusted"] = ab_trusted;  // trusted scans whose AB path runs below the chin
+  for (int only_trusted = 0; only_trusted < 2; ++only_trusted) {
+    nlohmann::ordered_json e;
+    for (std::size_t k = 0; k < 4; ++k) {
+      std::vector<double> v;
+      for (const Row& r : rows) {
+        if (r.has_landmarks && std::isfinite(r.err_mm[k]) && (!only_trusted || r.trusted)) v.push_back(r.err_mm[k]);
+      }
+      e[kLandmarks[k]] = mean_max(v);
+    }
+    std::vector<double> ipd;
+    for (const Row& r : rows) {
+      if (r.has_landmarks && (!only_trusted || r.trusted)) ipd.push_back(std::abs(r.ipd_scan_mm - r.ipd_true_mm));
+    }
+    e["ipd_abs"] = mean_max(ipd);
+    j[only_trusted ? "error_mm_trusted" : "error_mm"] = e;
+  }
+  j["confusion"] = confusion(rows, 1.0);
+  j["confusion_gross"] = confusion(rows, 2.0);
+  for (int variant = 0; variant < 3; ++variant) {
+    const char* key = variant == 0 ? "icc2_1_trusted" : variant == 1 ? "icc2_1_measured" : "icc2_1_scan_with_true_landmarks";
+    for (std::size_t k = 0; k < 4; ++k) {
+      std::vector<std::array<double, 2>> pairs;
+      for (const Row& r : rows) {
+        if (variant == 0 && r.trusted && r.measured && (k < 3 || r.ab_trusted)) pairs.push_back({r.truth[k], r.scan[k]});
+        if (variant == 1 && r.measured) pairs.push_back({r.truth[k], r.scan[k]});
+        if (variant == 2 && r.measured_true_lm) pairs.push_back({r.truth[k], r.scan_true_lm[k]});
+      }
+      j[key][kMeasures[k]] = icc_of(pairs);
+    }
+  }
+  for (int variant = 0; variant < 2; ++variant) {
+    const char* key = variant == 0 ? "bias_scan_with_true_landmarks" : "bias_trusted_scan";
+    for (std::size_t k = 0; k < 4; ++k) {
+      std::vector<std::array<double, 2>> pairs;
+      for (const Row& r : rows) {
+        if (variant == 0 && r.measured_true_lm) pairs.push_back({r.truth[k], r.scan_true_lm[k]});
+        if (variant == 1 && r.trusted && r.measured) pairs.push_back({r.truth[k], r.scan[k]});
+      }
+      j[key][kMeasures[k]] = bias_of(pairs);
+    }
+  }
+  int below_true = 0, below_scan = 0, scan_n = 0, below_truelm = 0, truelm_n = 0;
+  for (const Row& r : rows) {
+    below_true += r.ab_lowest_true_mm > 0.0;
+    if (std::isfinite(r.ab_lowest_scan_mm)) {
+      ++scan_n;
+      below_scan += r.ab_lowest_scan_mm > 0.0;
+    }
+    if (std::isfinite(r.ab_lowest_truelm_mm)) {
+      ++truelm_n;
+      below_truelm += r.ab_lowest_truelm_mm > 0.0;
+    }
+  }
+  j["ab_path_below_chin"] = {{"true_heads", below_true}, {"of", rows.size()}, {"scans", below_scan}, {"of_scans", scan_n},
+                             {"scans_true_landmarks", below_truelm}, {"of_scans_true_landmarks", truelm_n}};
+  return j;
 }
 
 int run_study(const StudyOptions& o) {
   auto model = load_shape_model(o.model);
+  if (!model) return fail(model.error().message, kExitBadInput);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);
-  if (!model) return fail(model.error().message, kExitBadInput);
   std::error_code ec;
   fs::create_directories(o.work, ec);
   if (ec) return fail("cannot create " + o.work + ": " + ec.message(), kExitBadInput);
-  std::mt19937 rng(o.seed_base);
-  std::string csv = "seed,sex,fat,size,err_left_eye_mm,err_right_eye_mm,err_nose_tip_mm,err_chin_mm,ipd_true_mm,"
-                    "ipd_scan_mm,ipd_err_mm,norm_eye_err,fit_ms,after_last_frame_ms,fit_rms_mm,inlier_share,trusted";
-  for (const char* m : kMeasures) csv += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
-  csv += "\n";
-  std::vector<Row> rows;
-  for (int i = 0; i < o.subjects; ++i) {
-    auto r = run_subject(o, model->model, *face ? &**face : nullptr, i, rng);
-    if (!r) return fail("subject " + std::to_string(o.seed_base + static_cast<std::uint32_t>(i)) + ": " + r.error().message, kExitInternal);
-    csv += r->text + "\n";
-    std::fprintf(stderr, "%s\n", r->text.c_str());
-    rows.push_back(std::move(*r));
+  std::string csv = csv_header();
+  nlohmann::ordered_json j;
+  j["params"] = {{"lambda_nose", o.params.lambda_nose}, {"lambda_chin", o.params.lambda_chin}, {"frames", o.frames}};
+  for (const std::string& family : o.families) {
+    if (family != "ours" && family != "foreign") return fail("unknown family " + family + " (ours, foreign)", kExitBadInput);
+    const std::uint32_t base = family == "foreign" ? o.foreign_seed_base : o.seed_base;
+    std::mt19937 rng(family == "foreign" ? base ^ 0x9e3779b9u : base);
+    std::vector<Row> rows;
+    for (int i = 0; i < o.subjects; ++i) {
+      auto r = run_subject(o, family, model->model, *face ? &**face : nullptr, i, rng);
+      if (!r) return fail(family + " subject " + std::to_string(base + static_cast<std::uint32_t>(i)) + ": " + r.error().message, kExitInternal);
+      csv += csv_row(*r) + "\n";
+      std::fprintf(stderr, "%s\n", csv_row(*r).c_str());
+      rows.push_back(std::move(*r));
+    }
+    j["families"][family] = summary(rows);
   }
   if (auto s = write_file_atomic(o.out_csv, csv); !s) return fail(s.error().message, kExitBadInput);
-  nlohmann::ordered_json j;
-  j["subjects"] = rows.size();
-  const char* names[4] = {"left_eye", "right_eye", "nose_tip", "chin"};
-  for (std::size_t k = 0; k < 4; ++k) {
-    double sum = 0, mx = 0;
-    for (const Row& r : rows) {
-      sum += r.err_mm[k];
-      mx = std::max(mx, r.err_mm[k]);
-    }
-    j["error_mm"][names[k]] = {{"mean", sum / static_cast<double>(rows.size())}, {"max", mx}};
+  const std::string text = j.dump(2) + "\n";
+  if (!o.json_out.empty()) {
+    if (auto s = write_file_atomic(o.json_out, text); !s) return fail(s.error().message, kExitBadInput);
   }
-  double ipd_sum = 0, ipd_max = 0, ne_sum = 0, ne_max = 0, fit_max = 0, after_max = 0;
-  for (const Row& r : rows) {
-    ipd_sum += std::abs(r.ipd_err_mm);
-    ipd_max = std::max(ipd_max, std::abs(r.ipd_err_mm));
-    ne_sum += r.norm_eye;
-    ne_max = std::max(ne_max, r.norm_eye);
-    fit_max = std::max(fit_max, r.fit_ms);
-    after_max = std::max(after_max, r.after_ms);
-  }
-  const auto n = static_cast<double>(rows.size());
-  j["ipd_abs_error_mm"] = {{"mean", ipd_sum / n}, {"max", ipd_max}};
-  j["normalised_eye_error"] = {{"mean", ne_sum / n}, {"max", ne_max}};
-  j["fit_ms_max"] = fit_max;
-  j["after_last_frame_ms_max"] = after_max;
-  // ICC(2,1): scan (automatic landmarks) vs truth, and scan with the true landmarks vs truth.
-  for (int variant = 0; variant < 2; ++variant) {
-    const char* key = variant == 0 ? "icc2_1" : "icc2_1_scan_with_true_landmarks";
-    for (std::size_t k = 0; k < 4; ++k) {
-      std::vector<std::array<double, 2>> pairs;
-      for (const Row& r : rows) {
-        if (variant == 0 && r.measured) pairs.push_back({r.truth[k], r.scan[k]});
-        if (variant == 1 && r.measured_true_lm) pairs.push_back({r.truth[k], r.scan_true_lm[k]});
-      }
-      Eigen::MatrixXd m(static_cast<Eigen::Index>(pairs.size()), 2);
-      for (std::size_t i = 0; i < pairs.size(); ++i) m.row(static_cast<Eigen::Index>(i)) << pairs[i][0], pairs[i][1];
-      auto r = stats::icc(m);
-      if (r) {
-        const auto& f = (*r)[stats::IccType::kIcc2];
-        j[key][kMeasures[k]] = {{"n", pairs.size()}, {"icc", f.value}, {"lower", f.lower}, {"upper", f.upper}};
-      } else {
-        j[key][kMeasures[k]] = {{"n", pairs.size()}, {"error", r.error().message}};
-      }
-    }
-  }
-  std::printf("%s\n", j.dump(2).c_str());
+  std::printf("%s", text.c_str());
   return kExitOk;
 }
 
@@ -215,11 +430,18 @@ void add_landmark_study_command(CLI::App& app, Runner& chosen) {
   auto o = std::make_shared<StudyOptions>();
   CLI::App* sub = app.add_subcommand("landmark-study", "automatic landmarks and scan measurements against the truth on simulated subjects");
   sub->add_option("--out-csv", o->out_csv, "one row per subject")->required();
-  sub->add_option("--subjects", o->subjects, "number of subjects")->check(CLI::Range(2, 1000))->capture_default_str();
-  sub->add_option("--seed-base", o->seed_base, "identity seed of the first subject")->capture_default_str();
+  sub->add_option("--subjects", o->subjects, "number of subjects per family")->check(CLI::Range(2, 1000))->capture_default_str();
+  sub->add_option("--families", o->families, "ours (the models' generator) and/or foreign (never trained on)")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--seed-base", o->seed_base, "identity seed of the first subject of our family")->capture_default_str();
+  sub->add_option("--foreign-seed-base", o->foreign_seed_base, "identity seed of the first foreign subject")->capture_default_str();
   sub->add_option("--work", o->work, "recordings are written (and reused) here")->capture_default_str();
   sub->add_option("--frames", o->frames, "frames per recording")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_option("--model", o->model, "shape model file");
+  sub->add_option("--json-out", o->json_out, "also write the summary here");
+  sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye")->capture_default_str();
+  sub->add_option("--lambda-chin", o->params.lambda_chin, "AB: chin sphere radius / D_eye")->capture_default_str();
   add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_study(*o); }; });
 }
