@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kEyeY = 0.016;  // the eye line at unit stature
-constexpr double kEyeballR = 0.012, kCorneaR = 0.0078, kCorneaRise = 0.0022;
+constexpr double kEyeballR = 0.012, kCorneaR = 0.0078, kCorneaRise = 0.0022, kLidThickness = 0.0012;
 
 double clamp_normal(SimRandom& r, double mean, double sd, double lo, double hi) {
   return std::clamp(mean + sd * r.normal(), lo, hi);
@@ -123,7 +123,7 @@ struct Bump {
 struct Eye {
   Vec3 c;            // eyeball centre
   double side;       // +1 the subject's left eye, -1 the right
-  Vec3 cavity_c, cavity_r;
+  Vec3 cavity_c, cavity_r;  // the socket
   double width, opening, tilt, medial_shift;
   bool fold;
 };
@@ -135,10 +135,10 @@ struct Anatomy {
   double z_tip = 0, z_sub = 0, z_ulip = 0, z_stom = 0, z_llip = 0, z_pog = 0;
   double nose_x_tip = 0;
   SuperEllipsoid cranium{}, torso{}, lower_face{};
-  Vec3 muzzle_c, muzzle_r, chin_c, chin_r;
+  Vec3 muzzle_c, muzzle_r, chin_c, chin_r, mentalis_c, mentalis_r, groove_c, groove_r;
   std::array<Vec3, 2> cheekbone_c{}, ear_c{}, ala_c{};
   Vec3 cheekbone_r, ear_r, ala_r;
-  Chain nose, brow, jaw, upper_lip, lower_lip;
+  Chain nose, nose_body, brow, jaw, upper_lip, lower_lip;
   Vec3 mouth_c, mouth_r;
   Vec3 neck_top, neck_base;
   double neck_rx = 0, neck_rz = 0;
@@ -155,8 +155,8 @@ Anatomy make_anatomy(const ForeignIdentity& id, double fat, std::uint32_t seed, 
   const double hook = id.nose == NoseShape::kHooked ? 1.0 : 0.0, snub = id.nose == NoseShape::kSnub ? 1.0 : 0.0;
   const double broad = id.nose == NoseShape::kBroad ? 1.0 : 0.0;
   const double nw = id.nose_width * (1.0 + 0.3 * broad);
-  const double y_nasion = kEyeY + 0.004, z_nasion = 0.086;
-  a.y_tip = kEyeY - 0.036 * fh * nl - 0.004 * hook + 0.003 * snub;
+  const double y_nasion = kEyeY + 0.004, z_nasion = 0.089;
+  a.y_tip = kEyeY - 0.040 * fh * nl - 0.004 * hook + 0.003 * snub;
   a.y_sub = kEyeY - 0.050 * fh - 0.002 * hook + 0.002 * snub;
   a.y_ulip = kEyeY - 0.060 * fh;
   a.y_stom = kEyeY - 0.068 * fh;
@@ -165,7 +165,7 @@ Anatomy make_anatomy(const ForeignIdentity& id, double fat, std::uint32_t seed, 
   a.y_pog = kEyeY - 0.100 * fh * ch;
   a.y_ment = kEyeY - 0.114 * fh * ch;
   a.y_cut = a.y_pog - 0.17;
-  a.z_tip = z_nasion + 0.020 * id.nose_projection + 0.001 * hook - 0.003 * snub;
+  a.z_tip = z_nasion + 0.026 * id.nose_projection + 0.001 * hook - 0.003 * snub;
   a.z_sub = 0.090;
   a.z_ulip = 0.093 + 0.002 * (id.lip_fullness - 1.0);
   a.z_stom = 0.089;
@@ -191,9 +191,9 @@ Anatomy make_anatomy(const ForeignIdentity& id, double fat, std::uint32_t seed, 
     a.ala_c[i] = Vec3(side * 0.013 * nw + 0.8 * id.nose_shift_m, a.y_sub + 0.0055, a.z_sub - 0.007);
     Eye& e = a.eyes[i];
     e.side = side;
-    e.c = Vec3(side * eh, kEyeY + 0.5 * side * id.eye_height_diff_m, 0.066 + id.eye_depth_m);
-    e.cavity_c = e.c + Vec3(0.0, 0.0, 0.001);
-    e.cavity_r = Vec3(0.016, 0.012, 0.0135);
+    e.c = Vec3(side * eh, kEyeY + 0.5 * side * id.eye_height_diff_m, 0.058 + id.eye_depth_m);
+    e.cavity_c = e.c + Vec3(0.0, 0.001, 0.0135);  // a shallow socket in front of the eyeball
+    e.cavity_r = Vec3(0.019, 0.013, 0.005);
     e.width = 0.029 * id.ipd_m / 0.063;
     e.opening = id.eye_opening_m;
     e.tilt = id.canthal_tilt_rad;
@@ -212,6 +212,13 @@ Anatomy make_anatomy(const ForeignIdentity& id, double fat, std::uint32_t seed, 
                                Vec3(x_at(a.y_tip), a.y_tip, a.z_tip - rt),
                                Vec3(x_at(a.y_sub), a.y_sub + 0.003 - 0.002 * hook, a.z_sub + 0.001 - rc)};
     a.nose = catmull_rom(cp, {r0, r0, r1, rt, rc}, 6);
+    // The body under the dorsum: side walls sloping into the cheeks, wide at the base.
+    const double zb_mid = z_mid - 0.002 - 0.0075;
+    const std::vector<Vec3> bp{Vec3(0.0, y_nasion - 0.002, z_nasion - 0.011),
+                               Vec3(x_at(y_mid), y_mid, zb_mid),
+                               Vec3(x_at(a.y_tip), a.y_tip + 0.006, a.z_tip - 0.017),
+                               Vec3(x_at(a.y_sub), a.y_sub + 0.004, a.z_sub - 0.011)};
+    a.nose_body = catmull_rom(bp, {0.006, 0.0075, 0.010 * nw, 0.011 * nw}, 5);
   }
   // Brow ridge: an arc above the eyes, on the cranium's front.
   {
@@ -272,6 +279,12 @@ Anatomy make_anatomy(const ForeignIdentity& id, double fat, std::uint32_t seed, 
     a.z_llip = lo[3].z() + lr[3];
     a.mouth_c = Vec3(0.0, a.y_stom, 0.5 * (a.z_ulip + a.z_llip));
     a.mouth_r = Vec3(mw, 0.0009, 0.008);
+    // The chin always bulges (the mentalis, even on a receding chin) below a mentolabial groove,
+    // so that its most anterior point below the groove is a maximum of the profile.
+    a.mentalis_c = Vec3(id.chin_shift_m, a.y_pog, a.z_pog - 0.004);
+    a.mentalis_r = Vec3(0.011, 0.008, 0.0055);
+    a.groove_c = Vec3(0.3 * id.chin_shift_m, a.y_groove, front(0.0, a.y_groove) + 0.0025);
+    a.groove_r = Vec3(0.016, 0.0035, 0.004);
   }
   a.neck_rx = (id.male ? 0.060 : 0.054) * id.neck_thickness;
   a.neck_rz = (id.male ? 0.056 : 0.050) * id.neck_thickness;
@@ -342,14 +355,16 @@ struct ForeignField {
     for (std::size_t s = 0; s < 2; ++s) face = smin(face, sd_ellipsoid(p, a.cheekbone_c[s], a.cheekbone_r), 0.010);
     face = smin(face, a.jaw(p), 0.02);
     face = smin(face, sd_ellipsoid(p, a.chin_c, a.chin_r), 0.008);
+    face = smin(face, sd_ellipsoid(p, a.mentalis_c, a.mentalis_r), 0.004);
     double head = smin(a.cranium(p), face, 0.016);
     head = smin(head, a.brow(p), 0.010);
     for (std::size_t s = 0; s < 2; ++s) head = smin(head, sd_ellipsoid(p, a.ear_c[s], a.ear_r), 0.004);
-    double nose = a.nose(p);
+    double nose = smin(a.nose(p), a.nose_body(p), 0.004);
     for (std::size_t s = 0; s < 2; ++s) nose = smin(nose, sd_ellipsoid(p, a.ala_c[s], a.ala_r), 0.003);
     head = smin(head, nose, 0.008);
     head = smin(head, smin(a.upper_lip(p), a.lower_lip(p), 0.002), 0.006);
     head = smax(head, -sd_ellipsoid(p, a.mouth_c, a.mouth_r), 0.0008);
+    head = smax(head, -sd_ellipsoid(p, a.groove_c, a.groove_r), 0.002);
     const double neck = neck_distance(a, p, 0.014 * a.fat - 0.003);
     double body = smin(head, neck, 0.022);
     body = smin(body, a.torso(p) - a.fat * 0.010, 0.05);
@@ -359,11 +374,13 @@ struct ForeignField {
   double eyes(const Vec3& p, double f) const {
     for (const Eye& e : a.eyes) {
       if ((p - e.c).squaredNorm() > 0.03 * 0.03) continue;
+      // The socket: a shallow recess between brow, cheek and nose; the lids hug the eyeball
+      // (a shell 1.2 mm out) except in the eye opening, where the eyeball itself shows.
       const double cavity = sd_ellipsoid(p, e.cavity_c, e.cavity_r);
       const double ap = aperture(e, p);
-      f = smax(f, -cavity, 0.002);                                                  // the socket
-      const double lids = smax(sd_ellipsoid(p, e.cavity_c, e.cavity_r + Vec3::Constant(0.0003)), -ap, 0.002);
-      f = smin(f, lids, 0.006);
+      f = smax(f, -cavity, 0.003);
+      const double lids = smax((p - e.c).norm() - (kEyeballR + kLidThickness), -ap, 0.0012);
+      f = smin(f, lids, 0.003);
       const double ball = std::min((p - e.c).norm() - kEyeballR,
                                    (p - (e.c + Vec3(0.0, 0.0, kEyeballR + kCorneaRise - kCorneaR))).norm() - kCorneaR);
       f = smin(f, ball, 0.0008);
@@ -603,7 +620,7 @@ ForeignIdentity draw_foreign_identity(std::uint32_t seed, bool male) {
   id.nose_length = clamp_normal(r, 1.0, 0.10, 0.78, 1.25);
   id.nose_projection = clamp_normal(r, 1.0, 0.14, 0.7, 1.35);
   id.nose_width = clamp_normal(r, 1.0, 0.12, 0.75, 1.3);
-  const double chin_mean = id.chin == ChinShape::kReceding ? -6.0 : id.chin == ChinShape::kProminent ? 5.0 : 0.0;
+  const double chin_mean = id.chin == ChinShape::kReceding ? -4.0 : id.chin == ChinShape::kProminent ? 5.0 : 0.0;
   id.chin_projection_m = 1e-3 * clamp_normal(r, chin_mean + (male ? 2.0 : 0.0), 1.5, -10.0, 10.0);
   id.chin_height = clamp_normal(r, 1.0, 0.08, 0.82, 1.2);
   id.lip_fullness = clamp_normal(r, 1.0, 0.25, 0.5, 1.6);

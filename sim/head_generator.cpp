@@ -83,20 +83,29 @@ HeadIdentity draw_identity(Sex sex, std::uint32_t identity_seed) {
   const bool male = sex == Sex::kMale;
   HeadIdentity id;
   // Adult interpupillary distance (Dodgson 2004): female 61.7 mm, male 64 mm, sd 3.5 mm.
-  id.ipd_m = std::clamp(((male ? 64.0 : 61.7) + 3.5 * clipped_normal(rng)) * 1e-3, 0.055, 0.070);
+  id.ipd_m = std::clamp(((male ? 64.0 : 61.7) + 4.2 * clipped_normal(rng)) * 1e-3, 0.052, 0.076);
   // Male faces: larger, longer nose, stronger brow, wider jaw, more prominent chin.
-  id.nose_length = factor(rng, male ? 1.05 : 1.0, 0.08);
-  id.nose_projection = factor(rng, male ? 1.08 : 1.0, 0.10);
-  id.nose_width = factor(rng, male ? 1.06 : 1.0, 0.08);
-  id.chin_projection = factor(rng, male ? 1.3 : 1.0, 0.15);
+  id.nose_length = factor(rng, male ? 1.05 : 1.0, 0.12);
+  id.nose_projection = factor(rng, male ? 1.08 : 1.0, 0.16);
+  id.nose_width = factor(rng, male ? 1.06 : 1.0, 0.12);
+  id.chin_projection = factor(rng, male ? 1.3 : 1.0, 0.30);
   id.chin_height = factor(rng, male ? 1.04 : 1.0, 0.05);
-  id.jaw_width = factor(rng, male ? 1.06 : 1.0, 0.04);
-  id.cheek_fullness = factor(rng, 1.0, 0.2);
-  id.brow_ridge = factor(rng, male ? 1.7 : 1.0, 0.2);
-  id.face_height = factor(rng, male ? 1.02 : 1.0, 0.04);
-  id.face_width = factor(rng, 1.0, 0.03);
+  id.jaw_width = factor(rng, male ? 1.06 : 1.0, 0.05);
+  id.cheek_fullness = factor(rng, 1.0, 0.25);
+  id.brow_ridge = factor(rng, male ? 1.7 : 1.0, 0.35);
+  id.face_height = factor(rng, male ? 1.02 : 1.0, 0.06);
+  id.face_width = factor(rng, 1.0, 0.04);
   id.head_length = factor(rng, 1.0, 0.03);
   id.stature = factor(rng, male ? 1.07 : 1.0, 0.025);
+  id.socket_depth = factor(rng, 1.0, 0.1);
+  id.eyeball_prominence = factor(rng, 1.0, 0.15);
+  id.eye_height_diff_m = 0.001 * clipped_normal(rng);
+  id.nose_shift_m = 0.001 * clipped_normal(rng);
+  id.chin_shift_m = 0.0012 * clipped_normal(rng);
+  id.eye_opening_m = 0.0095 * (1.0 + 0.06 * clipped_normal(rng));
+  id.canthal_tilt_rad = 0.05 + 0.02 * clipped_normal(rng);
+  id.eye_recess_m = 0.002 * (1.0 + 0.1 * clipped_normal(rng));
+  id.cornea_rise_m = 0.002 * (1.0 + 0.1 * clipped_normal(rng));
   return id;
 }
 
@@ -218,12 +227,21 @@ double nose_relief(const Anatomy& a, double x, double y) {
 
 double eye_relief(const Anatomy& a, double x, double y) {
   const double ax = std::abs(x), h = a.eye_half_span;
-  const double socket = -0.009 * gauss2(ax - (h + 0.0005), y - (kEyeY - 0.001), 0.016, 0.012);
-  const double eyeball = 0.004 * gauss2(ax - h, y - kEyeY, 0.009, 0.008);  // the closed lid
+  const double socket = -0.009 * a.id.socket_depth * gauss2(ax - (h + 0.0005), y - (kEyeY - 0.001), 0.016, 0.012);
+  const double eyeball = 0.004 * a.id.eyeball_prominence * gauss2(ax - h, y - kEyeY, 0.009, 0.008);  // the closed lid
+  // The eye opening: an almond (half length 0.23 IPD, height eye_opening) recessed between the
+  // lids, and the cornea in it.
+  const double u = ax - h, v = y - kEyeY - a.id.canthal_tilt_rad * u, half_w = 0.23 * 2.0 * h;
+  const double t = std::clamp(u / half_w, -1.0, 1.0), half_h = 0.5 * a.id.eye_opening_m * std::pow(1.0 - t * t, 0.7);
+  const double inside = std::max(std::abs(v) - half_h, std::abs(u) - half_w);  // < 0 in the opening
+  // (Deepest in the middle, nothing at the corners, margins 2 mm wide: a recess that varies faster
+  // than the surface's slope where the side of the head turns away folds the skin.)
+  const double opening = -a.id.eye_recess_m * (1.0 - t * t) * (1.0 - smoothstep(-0.002, 0.002, inside)) +
+                         a.id.cornea_rise_m * gauss2(u, v, 0.0045, 0.004);
   const double brow = 0.004 * a.id.brow_ridge * gauss2(x, y - (kEyeY + 0.015), 0.030, 0.007);
   const double cheekbone =
       0.005 * a.id.cheek_fullness * gauss2(ax - 0.045 * a.id.face_width, y - (kEyeY - 0.025), 0.015, 0.012);
-  return socket + eyeball + brow + cheekbone;
+  return socket + eyeball + opening + brow + cheekbone;
 }
 
 double mouth_chin_relief(const Anatomy& a, double x, double y) {
@@ -559,6 +577,7 @@ PixelLabel vertex_region(const Anatomy& a, double chin_y, const Vec3& p) {
 HeadField mean_field() {
   HeadIdentity id;
   id.ipd_m = 0.0617;
+  id.eye_recess_m = id.cornea_rise_m = 0.0;  // the template's eyes closed: the same template as before open eyes
   return {make_anatomy(id, Sex::kFemale, 1.0), 0.5};
 }
 
@@ -653,12 +672,26 @@ void make_vertex_at(TriMesh& mesh, const Template& t, const Vec3& tip) {
   mesh.vertices[best] = tip;
 }
 
+// Left-right asymmetry as a smooth displacement of the finished head (metres, final frame): the
+// eyes up and down by half the height difference each (Gaussian of 15 mm around each eye), the
+// nose and the chin sideways (25 mm around each). Small (a millimetre or two) and smooth, so
+// the landmarks' definitions (most anterior points, the point in front of the eye) still hold
+// at the displaced landmarks to well below 0.1 mm.
+Vec3 asymmetry(const HeadIdentity& id, const FaceLandmarks& lm, const Vec3& p) {
+  auto g = [](const Vec3& d, double s) { return std::exp(-0.5 * d.squaredNorm() / (s * s)); };
+  Vec3 d = Vec3::Zero();
+  d.y() += 0.5 * id.eye_height_diff_m * (g(p - lm.left_eye, 0.015) - g(p - lm.right_eye, 0.015));
+  d.x() += id.nose_shift_m * g(p - lm.nose_tip, 0.025) + id.chin_shift_m * g(p - lm.chin, 0.025);
+  return d;
+}
+
 }  // namespace
 
 GeneratedHead generate_head(const HeadParams& p) {
   FM_ASSERT(p.fat >= 0.0 && p.fat <= 1.0 && p.size >= 0.5 && p.size <= 1.5, "generate_head: parameter out of range");
   const Template& t = mesh_template();
-  const HeadField field{make_anatomy(draw_identity(p.sex, p.identity_seed), p.sex, p.size), p.fat};
+  const HeadIdentity id = draw_identity(p.sex, p.identity_seed);
+  const HeadField field{make_anatomy(id, p.sex, p.size), p.fat};
   const Meridians all = trace_all(field);
   GeneratedHead head;
   head.mesh.vertices.reserve(t.params.size());
@@ -669,6 +702,11 @@ GeneratedHead generate_head(const HeadParams& p) {
     *l *= field.a.scale;
   }
   make_vertex_at(head.mesh, t, head.landmarks.nose_tip);
+  const FaceLandmarks rest = head.landmarks;
+  for (Vec3& v : head.mesh.vertices) v += asymmetry(id, rest, v);
+  for (Vec3* l : {&head.landmarks.left_eye, &head.landmarks.right_eye, &head.landmarks.nose_tip, &head.landmarks.chin}) {
+    *l += asymmetry(id, rest, *l);
+  }
   return head;
 }
 

@@ -39,23 +39,43 @@ struct GeneratedHead {
 // The identity's face-shape factors (1 = population mean of its sex) and interpupillary
 // distance, as drawn from the seed. Exposed so that tests and studies can see what varied.
 struct HeadIdentity {
-  double ipd_m = 0.0;  // 55..70 mm: female N(61.7, 3.5), male N(64, 3.5) mm, clipped
+  double ipd_m = 0.0;  // 52..76 mm: female N(61.7, 4.2), male N(64, 4.2) mm, clipped
   double nose_length = 1.0, nose_projection = 1.0, nose_width = 1.0;
   double chin_projection = 1.0, chin_height = 1.0;
   double jaw_width = 1.0, cheek_fullness = 1.0, brow_ridge = 1.0;
   double face_height = 1.0, face_width = 1.0, head_length = 1.0;
   double stature = 1.0;  // individual size variation on top of the sex's mean size
+  // Issue 14 (wider identity variation): depth of the eye sockets and prominence of the closed
+  // eyelids (deep-set to prominent eyes), and left-right asymmetry: the left eye higher by
+  // eye_height_diff_m, the nose tip and the chin shifted to the subject's left by nose_shift_m
+  // and chin_shift_m (a smooth displacement of the finished mesh; the landmarks move with it).
+  double socket_depth = 1.0, eyeball_prominence = 1.0;
+  double eye_height_diff_m = 0.0, nose_shift_m = 0.0, chin_shift_m = 0.0;
+  // Open eyes (issue 14; a depth sensor sees people with their eyes open): the eye opening, an
+  // almond between the lids (a smooth recess eye_recess_m deep, eye_opening_m tall, its axis
+  // tilted up laterally by canthal_tilt_rad), with the cornea bulging cornea_rise_m in it.
+  double eye_opening_m = 0.0095, canthal_tilt_rad = 0.05, eye_recess_m = 0.002, cornea_rise_m = 0.002;
 };
 
 // Deterministic on every platform: raw 32-bit std::mt19937 outputs mapped to (0, 1) by
-// (x + 0.5) / 2^32, normals by Box-Muller, each factor clipped to +-2.5 sd.
+// (x + 0.5) / 2^32, normals by Box-Muller, each factor clipped to +-2.5 sd. The spreads were
+// widened for issue 14 (the models built from this generator spanned too little of real
+// anatomy): IPD sd 3.5 -> 4.2 mm (clip 55..70 -> 52..76 mm), nose length / projection / width
+// sd 8 / 10 / 8 % -> 12 / 16 / 12 %, chin projection 15 -> 30 %, face height / width 4 / 3 % ->
+// 6 / 4 %, jaw width 4 -> 5 %, cheeks 20 -> 25 %, brow 20 -> 35 %, plus the eye and asymmetry
+// factors and the open eyes above (socket depth sd 10 %, eyelid prominence 15 %: at 25 / 35 % the
+// IPD became hard to read from the surface, mean |IPD error| of the fit 2.2 mm). (Face width, jaw
+// and cheeks were widened less: at 5 / 7 / 30 %
+// the pose stage's face + neck mask missed more of the wider faces, segmentation recall down to
+// 0.93 on one of five subjects.)
 HeadIdentity draw_identity(Sex sex, std::uint32_t identity_seed);
 
 // Builds the head. Mesh: one connected manifold component, faces counter-clockwise seen from
 // outside, exactly one boundary loop (the horizontal cut through the chest and shoulders,
 // about 17 cm below the chin), no duplicates, no degenerate faces; about 1.2-1.4 mm edges on
 // the face, coarser on the back of the head and the shoulders. Landmarks: eye centres = the
-// closed eyelid straight in front (+z) of each eyeball centre; nose tip = the most anterior
+// eye surface straight in front (+z) of each eyeball centre (with the eyes open: the cornea in
+// the eye opening; the mean template keeps the eyes closed); nose tip = the most anterior
 // point of the nose; chin = the most anterior point of the chin on the midline (pogonion).
 // Pre: 0 <= fat <= 1, 0.5 <= size <= 1.5 (else FM_ASSERT).
 // Deterministic (bit-identical vertices for equal params); allocates; thread-safe. The first

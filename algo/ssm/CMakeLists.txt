@@ -4,5 +4,6 @@ add_library(fm_algo_ssm
   similarity.cpp
   shape_model.cpp
   fit_shape_model.cpp
-  fit_trust.cpp)
+  fit_trust.cpp
+  nonrigid_icp.cpp)
 target_link_libraries(fm_algo_ssm PUBLIC fm_algo_mesh PRIVATE fm_algo_surface fm_warnings)

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "algo/surface/triangle_grid.h"
@@ -15,13 +16,47 @@ namespace fm::ssm {
 namespace {
 
 struct Pair {
-  std::int32_t point = 0;  // model surface point
+  std::int32_t point = 0;  // model surface point (or a landmark row, for an anchor)
   Vec3 target = Vec3::Zero();
   Vec3 normal = Vec3::Zero();
   double distance = 0.0;
+  double weight = 1.0;     // an anchor counts for many points (point to point: normal zero)
 };
 
-class Fitter {
+// The edges among the first n nodes.
+std::vector<std::array<std::int32_t, 2>> edges_within(std::span<const std::array<std::int32_t, 2>> edges, std::int32_t n) {
+  std::vector<std::array<std::int32_t, 2>> out;
+  for (const auto& e : edges) {
+    if (e[1] < n) out.push_back(e);
+  }
+  return out;
+}
+
+// Unit normals of a point cloud: the direction of least spread of each point's k nearest
+// neighbours, turned away from the model frame's origin (near the head centre).
+std::vector<Vec3> cloud_normals(std::span<const Vec3> pts, std::span<const std::array<std::int32_t, 2>> edges, const Vec3& inside) {
+  std::vector<std::vector<std::int32_t>> nb(pts.size());
+  for (const auto& e : edges) {
+    nb[ix(e[0])].push_back(e[1]);
+    nb[ix(e[1])].push_back(e[0]);
+  }
+  std::vector<Vec3> n(pts.size(), Vec3::UnitZ());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (nb[i].size() < 3) continue;
+    Vec3 c = pts[i];
+    for (std::int32_t j : nb[i]) c += pts[ix(j)];
+    c /= static_cast<double>(nb[i].size() + 1);
+    Eigen::Matrix3d C = (pts[i] - c) * (pts[i] - c).transpose();
+    for (std::int32_t j : nb[i]) C += (pts[ix(j)] - c) * (pts[ix(j)] - c).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    Vec3 v = es.eigenvectors().col(0);
+    if (v.dot(pts[i] - inside) < 0.0) v = -v;
+    n[i] = v.normalized();
+  }
+  return n;
+}
+
+class Fitter final : public TargetSurface {
  public:
   Fitter(const ShapeModel& m, const TriMesh& target, const FitParams& p)
       : m_(m), target_(target), p_(p), grid_(target), b_(Eigen::VectorXd::Zero(m.num_modes())) {
@@ -47,6 +82,7 @@ class Fitter {
       i = j;
     }
     auto on_boundary = [&](VertexId v) { return boundary_vertex[ix(v)] != 0; };
+    boundary_vertex_ = boundary_vertex;
     boundary_face_.resize(target.num_faces());
     normal_.assign(target.num_vertices(), Vec3::Zero());
     for (std::size_t f = 0; f < target.num_faces(); ++f) {
@@ -82,6 +118,18 @@ class Fitter {
     return out;
   }
 
+  // TargetSurface (the non-rigid stage): the closest scan point off the boundary, with its normal.
+  bool closest(const Vec3& x, double max_distance_m, Correspondence& out) const override {
+    ClosestPoint cp;
+    if (!grid_.closest_point(x, max_distance_m, cp) || boundary_face_[ix(cp.where.face)]) return false;
+    const Face& t = target_.faces[ix(cp.where.face)];
+    Vec3 n = cp.where.bary[0] * normal_[ix(t[0])] + cp.where.bary[1] * normal_[ix(t[1])] + cp.where.bary[2] * normal_[ix(t[2])];
+    if (!(n.norm() > 0.0)) return false;
+    out.point = cp.position;
+    out.normal = n.normalized();
+    return true;
+  }
+
   Vec3 model_point(std::int32_t i) const { return m_.point(i, b_); }
   Vec3 instance(std::int32_t i) const { return T_.apply(model_point(i)); }
 
@@ -104,12 +152,21 @@ class Fitter {
                        [](const Pair& a, const Pair& c) { return a.distance < c.distance || (a.distance == c.distance && a.point < c.point); });
       pairs_.resize(keep);
     }
+    for (const auto& [row, target] : anchors_) {
+      const Vec3 x = instance(row);
+      pairs_.push_back({row, target, Vec3::Zero(), (x - target).norm(), p_.anchor_weight / p_.point_to_point_weight});
+    }
   }
 
-  double rms() const {
+  double rms() const {  // of the surface pairs (not the anchors)
     double s = 0.0;
-    for (const Pair& q : pairs_) s += q.distance * q.distance;
-    return pairs_.empty() ? 0.0 : std::sqrt(s / static_cast<double>(pairs_.size()));
+    std::size_t n = 0;
+    for (const Pair& q : pairs_) {
+      if (q.weight != 1.0) continue;
+      s += q.distance * q.distance;
+      ++n;
+    }
+    return n == 0 ? 0.0 : std::sqrt(s / static_cast<double>(n));
   }
 
   // sqrt(n n' + w I) applied to v.
@@ -134,8 +191,9 @@ class Fitter {
       J.block<3, 3>(0, 3).setIdentity();
       J.col(6) = q;
       Eigen::Matrix<double, 3, 7> MJ;
-      for (int c = 0; c < 7; ++c) MJ.col(c) = metric_sqrt(n, J.col(c));
-      const Vec3 r = metric_sqrt(n, x[k] - pairs_[k].target);
+      const double sw = std::sqrt(pairs_[k].weight);
+      for (int c = 0; c < 7; ++c) MJ.col(c) = sw * metric_sqrt(n, J.col(c));
+      const Vec3 r = sw * metric_sqrt(n, x[k] - pairs_[k].target);
       A += MJ.transpose() * MJ;
       g += MJ.transpose() * r;
     }
@@ -168,12 +226,13 @@ class Fitter {
     for (const Pair& q : pairs_) {
       const Eigen::Index r = 3 * static_cast<Eigen::Index>(q.point);
       J.noalias() = T_.scale * T_.R * m_.modes.block(r, 0, 3, K);
-      for (Eigen::Index c = 0; c < K; ++c) MJ.col(c) = metric_sqrt(q.normal, J.col(c));
+      const double sw = std::sqrt(q.weight);
+      for (Eigen::Index c = 0; c < K; ++c) MJ.col(c) = sw * metric_sqrt(q.normal, J.col(c));
       // Residual with the modes beyond K kept as they are: e = c - T(mean + W_rest b_rest).
       Vec3 y = m_.mean.segment<3>(r);
       if (has_rest) y += m_.modes.middleRows(r, 3) * b_rest;
       const Vec3 base = T_.apply(y);
-      const Vec3 e = metric_sqrt(q.normal, q.target - base);
+      const Vec3 e = sw * metric_sqrt(q.normal, q.target - base);
       A.noalias() += MJ.transpose() * MJ;
       g.noalias() += MJ.transpose() * e;
     }
@@ -228,6 +287,98 @@ class Fitter {
     }
   }
 
+  // The nose tip on the scan's own geometry: the most anterior vertex (along `dir`) off the
+  // boundary within `radius` of `centre` (the global maximum there, not a local one: the model's
+  // nose may sit on the upper lip of a face outside its span). Unchanged if none qualifies.
+  void nose_extremum(const Vec3& centre, double radius, const Vec3& dir, Vec3& out) const {
+    std::int32_t best = -1;
+    double best_v = -1e300;
+    for (std::size_t v = 0; v < target_.vertices.size(); ++v) {
+      if (boundary_vertex_[v] || (target_.vertices[v] - centre).squaredNorm() > radius * radius) continue;
+      if (dir.dot(target_.vertices[v]) > best_v) {
+        best_v = dir.dot(target_.vertices[v]);
+        best = static_cast<std::int32_t>(v);
+      }
+    }
+    if (best < 0) return;
+    out = target_.vertices[ix(best)];
+  }
+
+  // The chin on the scan's mid-sagittal profile below the lips: the section of the scan with
+  // the plane through the nose tip with normal `x` gives the profile h(s) = z . (p - nose)
+  // against the height s = y . (p - nose) (0.5 mm bins, the front-most section point per bin,
+  // smoothed over 1.5 mm). Between 30 and 130 mm below the nose tip, the chin is the lowest
+  // maximum of h (over +-2 mm) from which the profile falls by 8 mm -- under the chin, into the
+  // neck -- without rising again on the way (below a lip it rises to the chin, however deep the
+  // mentolabial groove): the most anterior point of the chin below the lips, as the landmark is
+  // defined. Returns false (out unchanged) if there is none.
+  bool chin_on_profile(const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z, Vec3& out) const {
+    constexpr double kBin = 0.0005, kTop = -0.030, kBottom = -0.13;
+    constexpr int kBins = static_cast<int>((kTop - kBottom) / kBin);
+    // The section of the scan with the plane: per triangle crossing it, a segment in (s, h);
+    // the profile at each bin centre is the front-most segment covering it.
+    std::vector<double> h(kBins, -1e300);
+    for (std::size_t f = 0; f < target_.faces.size(); ++f) {
+      if (boundary_face_[f]) continue;
+      const Face& t = target_.faces[f];
+      std::array<Vec3, 3> d{};
+      std::array<double, 3> w{};
+      for (std::size_t c = 0; c < 3; ++c) {
+        d[c] = target_.vertices[ix(t[c])] - nose;
+        w[c] = d[c].dot(x);
+      }
+      if (std::min({w[0], w[1], w[2]}) > 0.0 || std::max({w[0], w[1], w[2]}) < 0.0) continue;
+      std::array<Vec3, 2> cut{};
+      int n = 0;
+      for (std::size_t c = 0; c < 3 && n < 2; ++c) {
+        const std::size_t e = (c + 1) % 3;
+        if ((w[c] < 0.0) == (w[e] < 0.0) || w[c] == w[e]) continue;
+        cut[static_cast<std::size_t>(n++)] = d[c] + (d[e] - d[c]) * (w[c] / (w[c] - w[e]));
+      }
+      if (n < 2) continue;
+      const double s0 = cut[0].dot(y), s1 = cut[1].dot(y), h0 = cut[0].dot(z), h1 = cut[1].dot(z);
+      const int b_lo = std::max(0, static_cast<int>(std::ceil((kTop - std::max(s0, s1)) / kBin - 0.5)));
+      const int b_hi = std::min(kBins - 1, static_cast<int>(std::floor((kTop - std::min(s0, s1)) / kBin - 0.5)));
+      for (int b = b_lo; b <= b_hi; ++b) {
+        const double sb = kTop - (b + 0.5) * kBin;
+        const double a = s1 != s0 ? (sb - s0) / (s1 - s0) : 0.0;
+        h[ix(b)] = std::max(h[ix(b)], h0 + a * (h1 - h0));
+      }
+    }
+    constexpr double kNone = -1e300;
+    std::vector<double> sm(kBins, kNone);
+    for (int b = 1; b + 1 < kBins; ++b) {
+      if (h[ix(b - 1)] > kNone && h[ix(b)] > kNone && h[ix(b + 1)] > kNone) sm[ix(b)] = (h[ix(b - 1)] + h[ix(b)] + h[ix(b + 1)]) / 3.0;
+    }
+    constexpr int kPeak = 4;  // +-2 mm
+    constexpr double kFall = 0.008, kRise = 0.0005;
+    for (int b = kBins - kPeak - 1; b >= kPeak; --b) {  // from the bottom up: the lowest qualifying maximum
+      if (sm[ix(b)] <= kNone) continue;
+      bool peak = true;
+      for (int k = -kPeak; k <= kPeak && peak; ++k) peak = sm[ix(b + k)] <= kNone || sm[ix(b + k)] <= sm[ix(b)];
+      if (!peak) continue;
+      bool chin = false;
+      double lowest = sm[ix(b)];
+      for (int k = b + 1; k < kBins; ++k) {
+        if (sm[ix(k)] <= kNone) continue;
+        if (sm[ix(k)] <= sm[ix(b)] - kFall) {
+          chin = true;
+          break;
+        }
+        lowest = std::min(lowest, sm[ix(k)]);
+        if (sm[ix(k)] > lowest + kRise) break;  // the profile rises again: a feature below (a lip above the chin)
+      }
+      if (!chin) continue;
+      // The surface point of the peak bin's profile point.
+      const Vec3 q = nose + (kTop - (b + 0.5) * kBin) * y + h[ix(b)] * z;
+      ClosestPoint cp;
+      if (h[ix(b)] <= kNone || !grid_.closest_point(q, 0.002, cp)) continue;
+      out = cp.position;
+      return true;
+    }
+    return false;
+  }
+
   std::size_t count_within(double d) const {
     return static_cast<std::size_t>(std::count_if(pairs_.begin(), pairs_.end(), [d](const Pair& q) { return q.distance < d; }));
   }
@@ -274,10 +425,8 @@ class Fitter {
     return {};
   }
 
-  Status run() {
-    if (auto s = initial_pose(); !s) return s;
-    double max_d = std::clamp(3.0 * 0.003, p_.min_max_distance_m, p_.initial_max_distance_m);
-    for (const FitLevel& level : p_.levels) {
+  Status iterate(const std::vector<FitLevel>& levels, double& max_d) {
+    for (const FitLevel& level : levels) {
       const auto pts = subset(level.points);
       for (std::int32_t it = 0; it < level.iterations; ++it) {
         match(pts, max_d, true);
@@ -290,6 +439,26 @@ class Fitter {
         max_d = std::clamp(3.0 * rms(), p_.min_max_distance_m, p_.initial_max_distance_m);
         ++iterations_;
       }
+    }
+    return {};
+  }
+
+  Status run() {
+    if (auto s = initial_pose(); !s) return s;
+    double max_d = std::clamp(3.0 * 0.003, p_.min_max_distance_m, p_.initial_max_distance_m);
+    if (auto s = iterate(p_.levels, max_d); !s) return s;
+    if (p_.anchor_nose_and_chin && p_.refine_nose_and_chin) {
+      // Anchors: the nose tip and the chin found on the scan's geometry pull the model's
+      // landmark rows, and the fit goes on with them (a face outside the model's span otherwise
+      // settles with the model's nose on its upper lip, and its eyes wherever that puts them).
+      const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX(), y = T_.R * Vec3::UnitY();
+      const std::int32_t P = m_.num_surface_points;
+      Vec3 nose = instance(P + 2), chin = instance(P + 3);
+      nose_extremum(nose, p_.nose_search_radius_m, z, nose);
+      anchors_.push_back({P + 2, nose});
+      if (chin_on_profile(nose, x, y, z, chin)) anchors_.push_back({P + 3, chin});
+      if (auto s = iterate(p_.anchor_levels, max_d); !s) return s;
+      anchors_.clear();
     }
     return {};
   }
@@ -320,12 +489,30 @@ class Fitter {
     const FaceLandmarks lm_model = m_.landmarks(b_);
     const std::array<Vec3, 4> lm{lm_model.left_eye, lm_model.right_eye, lm_model.nose_tip, lm_model.chin};
     std::array<Vec3, 4> on_model{}, on_target{};
+    for (std::size_t j = 0; j < 4; ++j) on_model[j] = T_.apply(lm[j]);
+    std::array<Vec3, 4> start = on_model;  // where projection and refinement start
+    if (p_.nonrigid) {
+      // The instance's surface points, then its landmarks, as the template of the non-rigid stage.
+      const std::int32_t P = m_.num_surface_points;
+      std::vector<Vec3> nodes(static_cast<std::size_t>(P) + 4);
+      for (std::int32_t i = 0; i < P; ++i) nodes[ix(i)] = instance(i);
+      for (std::size_t j = 0; j < 4; ++j) nodes[static_cast<std::size_t>(P) + j] = on_model[j];
+      const auto edges = knn_edges(nodes, P, p_.nonrigid_params.neighbours);
+      const std::vector<Vec3> normals = cloud_normals(std::span<const Vec3>(nodes.data(), static_cast<std::size_t>(P)),
+                                                      edges_within(edges, P), T_.apply(Vec3::Zero()));
+      auto reg = nonrigid_icp(nodes, normals, P, edges, *this, p_.nonrigid_params);
+      if (reg) {
+        out.nonrigid = true;
+        out.nonrigid_rms_m = reg->rms_m;
+        out.nonrigid_inlier_share = reg->inlier_share;
+        for (std::size_t j = 0; j < 4; ++j) start[j] = reg->nodes[static_cast<std::size_t>(P) + j];
+      }
+    }
     for (std::size_t j = 0; j < 4; ++j) {
-      on_model[j] = T_.apply(lm[j]);
       ClosestPoint cp;
-      out.projected[j] = grid_.closest_point(on_model[j], p_.landmark_max_projection_m, cp);  // model landmark -> surface
-      on_target[j] = out.projected[j] ? cp.position : on_model[j];
-      out.projection_distance_m[j] = (on_target[j] - on_model[j]).norm();
+      out.projected[j] = grid_.closest_point(start[j], p_.landmark_max_projection_m, cp);  // landmark -> surface
+      on_target[j] = out.projected[j] ? cp.position : start[j];
+      out.projection_distance_m[j] = (on_target[j] - start[j]).norm();
       std::int32_t near = 0, good = 0;
       double local2 = 0.0;
       for (std::int32_t i : all) {
@@ -342,12 +529,23 @@ class Fitter {
       out.confidence[j] = share * std::exp(-0.5 * std::pow(local_rms / 0.002, 2)) * std::exp(-0.5 * std::pow(dp / 0.003, 2));
     }
     if (p_.refine_nose_and_chin) {
-      const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX();
-      const Vec3 mid = 0.5 * (on_model[0] + on_model[1]);
-      refine(on_model[2], p_.nose_search_radius_m, z, nullptr, mid, on_target[2]);
-
-      refine(on_model[3], p_.chin_search_radius_m, z, &x, mid, on_target[3]);
+      const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX(), y = T_.R * Vec3::UnitY();
+      nose_extremum(start[2], p_.nose_search_radius_m, z, on_target[2]);
+      if (!chin_on_profile(on_target[2], x, y, z, on_target[3])) {
+        const Vec3 mid = 0.5 * (start[0] + start[1]);
+        refine(start[3], p_.chin_search_radius_m, z, &x, mid, on_target[3]);
+      }
     }
+    for (std::size_t j = 0; j < 4; ++j) out.refinement_m[j] = (on_target[j] - start[j]).norm();
+    // How far the shape lies from the model's training population (per mode, in sd).
+    double m2 = 0.0;
+    for (std::int32_t k = 0; k < m_.num_modes(); ++k) {
+      const double zk = b_[k] / std::sqrt(m_.variances[k]);
+      m2 += zk * zk;
+      out.modes_at_limit += std::abs(zk) >= 0.999 * p_.max_b_sd;
+    }
+    out.shape_sd = m_.num_modes() > 0 ? std::sqrt(m2 / m_.num_modes()) : 0.0;
+    out.on_registered = {start[0], start[1], start[2], start[3]};
     out.on_model = {on_model[0], on_model[1], on_model[2], on_model[3]};
     out.on_target = {on_target[0], on_target[1], on_target[2], on_target[3]};
     return out;
@@ -358,12 +556,13 @@ class Fitter {
   const TriMesh& target_;
   const FitParams& p_;
   TriangleGrid grid_;
-  std::vector<std::uint8_t> boundary_face_;
+  std::vector<std::uint8_t> boundary_face_, boundary_vertex_;
   std::vector<Vec3> normal_;  // per target vertex (smoother than face normals on a noisy scan)
   double sqrt_metric_w_ = 0.0;
   Similarity T_;
   Eigen::VectorXd b_;
   std::vector<Pair> pairs_;
+  std::vector<std::pair<std::int32_t, Vec3>> anchors_;  // model row -> where the scan says it is
   std::int32_t iterations_ = 0;
 };
 

@@ -20,6 +20,7 @@
 
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
+#include "algo/ssm/nonrigid_icp.h"
 #include "algo/ssm/shape_model.h"
 #include "algo/ssm/similarity.h"
 
@@ -46,17 +47,32 @@ struct FitParams {
   double inlier_distance_m = 0.004;       // final pairs closer than this count as inliers
   double landmark_max_projection_m = 0.01;  // a fitted landmark farther from the scan is not projected
   double confidence_radius_m = 0.02;      // model points this close to a landmark vouch for it
-  // Anatomical refinement (the definitions the model was trained with): the nose tip is the
-  // most anterior scan point (along the fitted model's +z) within nose_search_radius_m of the
-  // fitted nose tip; the chin (pogonion) the most anterior scan point within
-  // chin_search_radius_m of the fitted chin and within midline_halfwidth_m of the mid-sagittal
-  // plane (through the fitted eyes' midpoint, normal = the model's +x). Off: plain projection.
-  // (The eyes are not refined this way: the eyelid's most anterior point lies 3-6 mm off the
-  // point in front of the eyeball centre; their projection is better.)
+  // Anatomical refinement on the scan's own geometry (issue 14: the landmarks' definitions, not
+  // the model's guess): the nose tip is the most anterior scan point (along the fitted model's
+  // +z) within nose_search_radius_m of the fitted nose tip -- the global maximum there, refined
+  // below the vertex spacing --; the chin (pogonion) the lowest maximum of the mid-sagittal
+  // profile (the plane through the nose tip, normal = the model's +x, +-midline_halfwidth_m)
+  // from which the profile falls into the neck, i.e. the most anterior point of the chin below
+  // the lips; if the profile has none, the most anterior scan point on that plane within
+  // chin_search_radius_m of the fitted chin. Off: plain projection. (The eyes are not refined
+  // this way: on a closed or a deep-set eye the most anterior point of the eye region is a lid,
+  // not the point in front of the eyeball centre; their projection is better.)
   bool refine_nose_and_chin = true;
-  double nose_search_radius_m = 0.015;
+  double nose_search_radius_m = 0.03;
   double chin_search_radius_m = 0.01;
-  double midline_halfwidth_m = 0.002;
+  double midline_halfwidth_m = 0.0015;
+  // Non-rigid stage (issue 14): after the statistical fit, the model instance (surface points
+  // and landmarks) is registered to the scan by non-rigid ICP (nonrigid_icp.h), which the
+  // model's span cannot veto; the landmarks move with their neighbourhood, and projection and
+  // refinement start from there. Off: the statistical fit's landmarks, as before.
+  bool nonrigid = true;
+  NonrigidParams nonrigid_params{};
+  // Anchors (issue 14): after the levels, the nose tip and the chin found on the scan's geometry
+  // (as refined below) become point-to-point targets of the model's nose and chin rows, each
+  // weighing anchor_weight surface points, and the fit runs anchor_levels more.
+  bool anchor_nose_and_chin = true;
+  double anchor_weight = 50.0;
+  std::vector<FitLevel> anchor_levels{{800, 6, 4}, {0, 1000, 3}};
 };
 
 struct ShapeFit {
@@ -66,9 +82,18 @@ struct ShapeFit {
   double inlier_share = 0.0;              // model surface points with a non-boundary pair < inlier_distance
   std::int32_t iterations = 0;
   FaceLandmarks on_model;                 // the fitted model's landmarks, target frame
+  FaceLandmarks on_registered;            // after the non-rigid stage (= on_model without it)
+  bool nonrigid = false;                  // the non-rigid stage ran
+  double nonrigid_rms_m = 0.0, nonrigid_inlier_share = 0.0;
   FaceLandmarks on_target;                // eyes: the closest target point; nose and chin refined (see FitParams)
   std::array<double, 4> projection_distance_m{};  // on_model to the closest target point
   std::array<bool, 4> projected{};        // false: farther than landmark_max_projection_m
+  std::array<double, 4> refinement_m{};   // how far the refinement moved each landmark from its projection start
+  // How far the fitted shape lies outside the model's training population: the rms of the mode
+  // coefficients in standard deviations, and how many sit at the +-max_b_sd limit (a face
+  // outside the model's span drives many modes there; its model landmarks are then guesses).
+  double shape_sd = 0.0;
+  std::int32_t modes_at_limit = 0;
   // Per landmark in [0, 1]: share of the model points within confidence_radius_m that are
   // inliers x exp(-(local rms / 2 mm)^2 / 2) x exp(-(projection distance / 3 mm)^2 / 2).
   std::array<double, 4> confidence{};

@@ -162,9 +162,14 @@ TEST(HeadGenerator, LandmarksLieOnTheSkinWhereTheyBelong) {
       EXPECT_LT(closest_point_on_mesh(h.mesh, p).distance, 1e-4);
     }
     const double ipd = sim::interpupillary_distance(lm);
-    EXPECT_GE(ipd, 0.055);
-    EXPECT_LE(ipd, 0.070);
-    EXPECT_NEAR(ipd, sim::draw_identity(kSubjects[i].sex, kSubjects[i].identity_seed).ipd_m, 1e-12);
+    const sim::HeadIdentity id = sim::draw_identity(kSubjects[i].sex, kSubjects[i].identity_seed);
+    EXPECT_GE(ipd, 0.052);
+    EXPECT_LE(ipd, 0.0761);
+    // The identity's IPD across, the asymmetry's height difference between the eyes up and down
+    // (the asymmetry displacement of each eye is its Gaussian's peak, the other eye's tail is
+    // exp(-0.5 (IPD / 15 mm)^2) < 1e-3 of it).
+    EXPECT_NEAR(ipd, std::hypot(id.ipd_m, id.eye_height_diff_m), 2e-6);
+    EXPECT_NEAR(lm.left_eye.y() - lm.right_eye.y(), id.eye_height_diff_m, 2e-6);
     EXPECT_GT(lm.left_eye.x(), 0.0);  // the subject's left is +x
     EXPECT_GT(lm.nose_tip.z(), lm.left_eye.z() + 0.02);
     EXPECT_GT(lm.left_eye.y(), lm.nose_tip.y());
@@ -280,8 +285,8 @@ TEST(HeadGenerator, IdentityStatistics) {
   for (std::uint32_t seed = 0; seed < kN; ++seed) {
     const sim::HeadIdentity f = sim::draw_identity(sim::Sex::kFemale, seed);
     const sim::HeadIdentity m = sim::draw_identity(sim::Sex::kMale, seed);
-    ASSERT_GE(f.ipd_m, 0.055);
-    ASSERT_LE(m.ipd_m, 0.070);
+    ASSERT_GE(f.ipd_m, 0.052);
+    ASSERT_LE(m.ipd_m, 0.076);
     sum_f += f.ipd_m;
     sum_m += m.ipd_m;
     ASSERT_GT(m.stature, 0.9);
@@ -322,7 +327,9 @@ TEST(HeadGenerator, FatteningSeriesGrowsEveryMeasurement) {
     }
     EXPECT_LT((s[i].landmarks.nose_tip - s[0].landmarks.nose_tip).norm(), 0.001);
     EXPECT_LT((s[i].landmarks.left_eye - s[0].landmarks.left_eye).norm(), 2e-4);
-    EXPECT_NEAR(r->d_eye_m, sim::interpupillary_distance(s[0].landmarks), 1e-5);  // snapped to the mesh
+    // Snapped to the mesh: each eye moves by at most the chord sag over the cornea (1.3 mm edges
+    // on its ~10 mm radius of curvature: e^2 / 8R = 2e-5 m), the fat step's own drift aside.
+    EXPECT_NEAR(r->d_eye_m, sim::interpupillary_distance(s[0].landmarks), 6e-5);
     previous = now;
     previous_neck = neck;
   }

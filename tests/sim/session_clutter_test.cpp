@@ -65,8 +65,10 @@ std::uint64_t fnv1a(std::span<const std::uint16_t> raw) {
 }
 
 // The default session renders the bytes it rendered before labels and clutter existed: the hash
-// is that of frame 1 of `facemorph simulate --frames 4 --subject-seed 3 --seed 5` built from the
-// commit before them (87d93c7).
+// is that of frame 1 of `facemorph simulate --frames 4 --seed 5 --head H.ply --landmarks L.json`
+// built from the commit before them (87d93c7), H and L this suite's head (subject seed 3, fat 0)
+// as `facemorph head` writes it today (issue 14 widened the generator's identities, which changed
+// that head; the old hash, of the old head, was 0x3c26034ce2e25a7b).
 TEST(SessionClutter, DefaultSessionIsUnchanged) {
   AcquisitionParams acq;
   acq.frames = 4;
@@ -74,7 +76,7 @@ TEST(SessionClutter, DefaultSessionIsUnchanged) {
   SessionRenderer r(head().mesh, head().landmarks, acq, KinectParams{});
   std::vector<std::uint16_t> raw(640 * 480);
   r.render(1, raw);
-  EXPECT_EQ(fnv1a(raw), 0x3c26034ce2e25a7bull);
+  EXPECT_EQ(fnv1a(raw), 0xb5e3c20d5e5aa492ull);
 }
 
 TEST(SessionClutter, LabelsAgreeWithTheIdealDepth) {
