@@ -7,7 +7,8 @@ ASAN_DIR   ?= build/asan
 CMAKE_ARGS ?=
 
 HOST_PKGS := cmake g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
-             libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin
+             libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin \
+             libsqlite3-dev systemd
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
@@ -17,7 +18,7 @@ CROSS_CMAKE_ARGS ?=
 CROSS_TOOLCHAIN  := $(CURDIR)/toolchain/aarch64-linux-gnu.cmake
 # arm64 (multiarch) -dev packages the board build links; header-only ones (Eigen3, nlohmann-json,
 # CLI11) are arch "all" and come with HOST_PKGS.
-CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev
+CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libsqlite3-dev
 CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
 
 .PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean
@@ -46,8 +47,11 @@ build-asan: deps
 	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
 	cmake --build $(ASAN_DIR) -j$(JOBS)
 
-demo: build
-	$(BUILD_DIR)/tools/facemorph demo
+# The appliance end to end (tools/demo.sh): only the three programs it needs are built.
+demo: deps
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+	cmake --build $(BUILD_DIR) -j$(JOBS) --target facemorph facemorphd facemorphctl
+	bash tools/demo.sh $(BUILD_DIR) demo-out
 
 test-host: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS)

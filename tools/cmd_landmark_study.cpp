@@ -21,7 +21,6 @@
 // true landmarks carried over to the scans: the reconstruction's own share), the bias of each
 // measurement on the scan with the true landmarks, and where the AB path runs.
 // The default seeds (1..) are disjoint from the models' training seeds (100000.., 200000..).
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -39,7 +38,8 @@
 #include "storage/files/atomic_write.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "scan/scan_trust.h"
 #include "tools/measurement_report.h"
 #include "tools/pipeline_steps.h"
 #include "tools/pose_steps.h"
@@ -48,9 +48,6 @@ namespace fm::tools {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 struct StudyOptions {
   std::string out_csv, work = "landmark-study", model, json_out;
@@ -58,7 +55,6 @@ struct StudyOptions {
   std::vector<std::string> families{"ours", "foreign"};
   std::uint32_t seed_base = 1, foreign_seed_base = 1;
   int frames = 150;
-  double min_fused_share = 0.5;  // as `scan`
   MeasurementParams params;
   HeadFinderOptions head;
 };
@@ -86,6 +82,8 @@ struct Row {
   bool reconstructed = false, has_landmarks = false, trusted = false, ab_trusted = false;
   std::array<double, 4> err_mm{kNaN, kNaN, kNaN, kNaN};
   double ipd_true_mm = kNaN, ipd_scan_mm = kNaN, fit_rms_mm = kNaN, inlier_share = kNaN, fit_ms = kNaN;
+  double shape_sd = kNaN;
+  int modes_at_limit = -1;
   std::array<double, 4> confidence{kNaN, kNaN, kNaN, kNaN};
   std::array<double, 4> truth{kNaN, kNaN, kNaN, kNaN}, scan{kNaN, kNaN, kNaN, kNaN}, scan_true_lm{kNaN, kNaN, kNaN, kNaN};
   bool measured = false, measured_true_lm = false;
@@ -139,7 +137,7 @@ Measured measure(FaceMeasurer& m, const FaceLandmarks& lm, const MeasurementPara
   out.value = normalised(*r);
   out.ab_lowest_mm = r->ab.path_lowest_below_chin_m * 1e3;
   out.ab_below_chin = r->ab.below_chin;
-  if (!r->ab.below_chin) out.error = ab_path_doubt(*r);
+  if (!r->ab.below_chin) out.error = scan::ab_doubt(*r);
   return out;
 }
 
@@ -178,7 +176,7 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
   if (!mt.ok) return make_error(ErrorCode::kNumerical, "true head: " + mt.error);
   r.truth = mt.value;
   r.ab_lowest_true_mm = mt.ab_lowest_mm;
-  auto run = reconstruct_recording(dir, face);
+  auto run = reconstruct_recording(dir, face, nullptr, &model);
   if (!run) {
     r.reasons = "reconstruction: " + run.error().message;
     return r;
@@ -186,15 +184,15 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
   r.reconstructed = true;
   r.frames_total = run->profile["frames_total"].get<int>();
   r.frames_fused = run->profile["frames_fused"].get<int>();
-  std::vector<std::string> doubts;
-  if (r.frames_fused < o.min_fused_share * r.frames_total) {
-    doubts.push_back("only " + std::to_string(r.frames_fused) + " of " + std::to_string(r.frames_total) + " frames were fused");
-  }
-  const auto t_fit = Clock::now();
-  auto fit = ssm::fit_shape_model(model, run->mesh);
-  r.fit_ms = ms_since(t_fit);
-  auto cmp = compare_surfaces(run->mesh, head->mesh, truth.nose_tip, 1.7 * d_true);
-  FaceMeasurer scan_m(run->mesh);
+  // The scan's own verdict: the same session, trust rule and measurements as `scan`.
+  scan::ScanSession& session = *run->session;
+  session.set_measure_params(o.params);
+  const scan::ScanVerdict v = session.label_and_measure();
+  r.fit_ms = v.fit_ms;
+  std::vector<std::string> doubts = v.reasons;
+  const TriMesh& mesh = run->mesh();
+  auto cmp = compare_surfaces(mesh, head->mesh, truth.nose_tip, 1.7 * d_true);
+  FaceMeasurer scan_m(mesh);
   if (cmp) {
     // The reconstruction's own share: the true landmarks carried over to the scan by the same
     // rigid alignment (x_scan = R' (x_true - t)), as `demo` does.
@@ -204,16 +202,17 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
     r.scan_true_lm = mc.value;
     r.ab_lowest_truelm_mm = mc.ab_lowest_mm;
   }
-  if (!fit) {
-    doubts.push_back(fit.error().message);
+  if (!v.fit) {
     r.reasons = join(doubts);
     return r;
   }
-  for (const std::string& d : fit_doubts(*fit)) doubts.push_back(d);
-  r.fit_rms_mm = fit->rms_m * 1e3;
-  r.inlier_share = fit->inlier_share;
-  r.confidence = fit->confidence;
-  const FaceLandmarks& a = fit->on_target;
+  const ssm::ShapeFit& fit = *v.fit;
+  r.fit_rms_mm = fit.rms_m * 1e3;
+  r.inlier_share = fit.inlier_share;
+  r.confidence = fit.confidence;
+  r.shape_sd = fit.shape_sd;
+  r.modes_at_limit = fit.modes_at_limit;
+  const FaceLandmarks& a = fit.on_target;
   r.has_landmarks = true;
   r.ipd_scan_mm = (a.left_eye - a.right_eye).norm() * 1e3;
   if (cmp) {
@@ -223,14 +222,14 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
   } else {
     doubts.push_back("(study) the scan could not be aligned with the true head: " + cmp.error().message);
   }
+  // Measured with the automatic landmarks whether trusted or not (the ICC of all measured scans).
   const Measured ms = measure(scan_m, a, o.params);
   r.measured = ms.ok;
   r.scan = ms.value;
   r.ab_lowest_scan_mm = ms.ab_lowest_mm;
-  if (!ms.ok) doubts.push_back(ms.error);
-  r.trusted = doubts.empty();
-  r.ab_trusted = r.trusted && ms.ab_below_chin;  // as `scan`: an AB not below the chin is flagged
-  if (ms.ok && !ms.ab_below_chin) doubts.push_back("(AB only) " + ms.error);
+  r.trusted = v.trusted;
+  r.ab_trusted = v.ab_trusted;
+  if (!v.ab_reason.empty()) doubts.push_back("(AB only) " + v.ab_reason);
   r.reasons = join(doubts);
   return r;
 }
@@ -238,7 +237,7 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
 std::string csv_header() {
   std::string h = "family,seed,sex,fat,size,frames_total,frames_fused,reconstructed";
   for (const char* l : kLandmarks) h += std::string(",err_") + l + "_mm";
-  h += ",ipd_true_mm,ipd_scan_mm,ipd_err_mm,fit_ms,fit_rms_mm,inlier_share";
+  h += ",ipd_true_mm,ipd_scan_mm,ipd_err_mm,fit_ms,fit_rms_mm,inlier_share,shape_sd,modes_at_limit";
   for (const char* l : kLandmarks) h += std::string(",conf_") + l;
   h += ",trusted,ab_trusted";
   for (const char* m : kMeasures) h += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
@@ -251,7 +250,8 @@ std::string csv_row(const Row& r) {
                   std::to_string(r.frames_total) + "," + std::to_string(r.frames_fused) + "," + (r.reconstructed ? "1" : "0");
   for (double e : r.err_mm) s += "," + num(e, "%.3f");
   s += "," + num(r.ipd_true_mm, "%.3f") + "," + num(r.ipd_scan_mm, "%.3f") + "," + num(r.ipd_scan_mm - r.ipd_true_mm, "%.3f");
-  s += "," + num(r.fit_ms, "%.1f") + "," + num(r.fit_rms_mm, "%.3f") + "," + num(r.inlier_share, "%.3f");
+  s += "," + num(r.fit_ms, "%.1f") + "," + num(r.fit_rms_mm, "%.3f") + "," + num(r.inlier_share, "%.3f") + "," +
+       num(r.shape_sd, "%.3f") + "," + (r.modes_at_limit >= 0 ? std::to_string(r.modes_at_limit) : std::string("NA"));
   for (double c : r.confidence) s += "," + num(c, "%.3f");
   s += std::string(",") + (r.trusted ? "1" : "0") + "," + (r.ab_trusted ? "1" : "0");
   for (std::size_t k = 0; k < 4; ++k) s += "," + num(r.truth[k], "%.6f") + "," + num(r.scan[k], "%.6f") + "," + num(r.scan_true_lm[k], "%.6f");
@@ -391,7 +391,7 @@ nlohmann::ordered_json summary(const std::vector<Row>& rows) {
 }
 
 int run_study(const StudyOptions& o) {
-  auto model = load_shape_model(o.model);
+  auto model = scan::load_shape_model(o.model);
   if (!model) return fail(model.error().message, kExitBadInput);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);

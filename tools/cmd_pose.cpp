@@ -7,7 +7,8 @@
 
 #include "storage/files/atomic_write.h"
 #include "tools/commands.h"
-#include "tools/landmark_steps.h"
+#include "scan/model_files.h"
+#include "tools/pipeline_steps.h"
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
@@ -16,6 +17,7 @@ namespace {
 struct PoseOptions {
   std::string dir, profile_json, model, ssm_model, frames_csv;
   bool json = false;
+  RecordingOptions recording;
 };
 
 int fail(const std::string& what, int status) {
@@ -26,15 +28,19 @@ int fail(const std::string& what, int status) {
 int run_pose(const PoseOptions& o) {
   Result<pose::FaceModel> model = make_error(ErrorCode::kNotFound, "no model");
   if (!o.ssm_model.empty()) {
-    auto ssm = load_shape_model(o.ssm_model);
+    auto ssm = scan::load_shape_model(o.ssm_model);
     if (!ssm) return fail(ssm.error().message, kExitBadInput);
     model = face_model_from_ssm(ssm->model);
   } else {
-    model = load_face_model(o.model);
+    auto face = scan::load_face_model(o.model);
+    if (!face) return fail(face.error().message, kExitBadInput);
+    model = std::move(face->model);
   }
   if (!model) return fail(model.error().message, kExitBadInput);
+  auto replay = replay_options(o.recording);
+  if (!replay) return fail(replay.error().message, kExitBadInput);
   std::string csv;
-  auto run = run_pose_recording(o.dir, *model, o.frames_csv.empty() ? nullptr : &csv);
+  auto run = run_pose_recording(o.dir, *model, o.frames_csv.empty() ? nullptr : &csv, *replay);
   if (!run) return fail(run.error().message, kExitBadInput);
   if (o.json) {
     std::printf("%s\n", run->report.dump(2).c_str());
@@ -61,6 +67,7 @@ void add_pose_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--model", o->model, "generic face model (.fmhm, facemorph pose-model-build; default head_model.fmhm)");
   sub->add_option("--frames-csv", o->frames_csv, "write per-frame results (found, state, trusted, fit quality, pose, mask size)");
   sub->add_option("--ssm-model", o->ssm_model, "use this face shape model's mean (.fmssm) as the generic face instead");
+  add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_pose(*o); }; });
 }
 

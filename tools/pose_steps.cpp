@@ -14,6 +14,7 @@
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/head_generator.h"
 #include "sim/labels.h"
+#include "scan/model_files.h"
 #include "storage/files/face_model_file.h"
 #include "storage/files/pgm_image.h"
 #include "tools/csv_table.h"
@@ -72,22 +73,6 @@ struct AngleErrors {
 
 }  // namespace
 
-Result<pose::FaceModel> load_face_model(const std::string& explicit_path) {
-  namespace fs = std::filesystem;
-  if (!explicit_path.empty()) return read_face_model(explicit_path);
-  if (const char* env = std::getenv(kFaceModelEnv); env != nullptr && *env != '\0') return read_face_model(env);
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  const fs::path dir = ec ? fs::path() : exe.parent_path();
-  std::string looked;
-  for (const fs::path& c : {dir / kFaceModelFileName, dir / ".." / "share" / "facemorph" / kFaceModelFileName}) {
-    if (!dir.empty() && fs::is_regular_file(c, ec)) return read_face_model(c);
-    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
-  }
-  return make_error(ErrorCode::kNotFound, std::string("no face model: give --model FILE or set ") + kFaceModelEnv + " (looked in " +
-                                              looked + "; build one with facemorph pose-model-build)");
-}
-
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   // Regions from the generator's template (the SSM's points are template vertices): face and
   // neck kept, hair (the forehead above the hairline) dropped. A model from other meshes (its
@@ -110,13 +95,19 @@ Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m) {
   return pose::make_face_model(pts, chin, regions);
 }
 
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv) {
-  auto src = ReplaySource::open(dir);
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv,
+                                   const ReplayOptions& replay) {
+  auto src = ReplaySource::open(dir, replay);
   if (!src) return std::move(src).error();
+  if (const std::string n = recording_notice((*src)->report(), (*src)->info().intrinsics); !n.empty()) {
+    std::fprintf(stderr, "facemorph: %s\n", n.c_str());
+  }
   const std::size_t frames = (*src)->num_frames();
-  auto truth = read_true_poses(dir, frames);
+  // Ground truth is per listed depth frame; a skipped frame keeps its row (FrameMeta::source_index).
+  const auto listed = static_cast<std::size_t>((*src)->report().depth_listed);
+  auto truth = read_true_poses(dir, listed);
   if (!truth) return std::move(truth).error();
-  auto visible = read_visible(dir, frames);
+  auto visible = read_visible(dir, listed);
   if (!visible) return std::move(visible).error();
   const Intrinsics intr = (*src)->info().intrinsics;
   recon::FramePyramid pyr(intr, recon::PreprocessParams{});
@@ -136,11 +127,12 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   long long fn_measured = 0;  // missed face/neck pixels where the sensor measured a depth
   std::array<long long, 8> fp_by_label{};
   double prev_t = 0;
-  for (std::size_t k = 0; k < frames; ++k) {
+  for (std::size_t n = 0; n < frames; ++n) {
     auto meta = (*src)->read(raw);
     if (!meta) return std::move(meta).error();
     if (!*meta) break;
-    const float dt = k == 0 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_t);
+    const auto k = static_cast<std::size_t>((*meta)->source_index);
+    const float dt = n == 0 ? 1.0f / 30.0f : static_cast<float>((*meta)->time_s - prev_t);
     prev_t = (*meta)->time_s;
     const auto t0 = Clock::now();
     pyr.load_raw(raw);
@@ -150,7 +142,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
     preprocess_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     track_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
     if (frames_csv != nullptr) {
-      if (k == 0) *frames_csv = "frame,candidate,found,state,trusted,rms_mm,inlier_share,free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m,mask_pixels\n";
+      if (n == 0) *frames_csv = "frame,candidate,found,state,trusted,rms_mm,inlier_share,free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m,mask_pixels\n";
       char line[320];
       const pose::Vec3f t = r.filtered.T_cam_head.translation();
       std::snprintf(line, sizeof line, "%zu,%d,%d,%s,%d,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%d\n", k, r.candidate ? 1 : 0,
@@ -262,14 +254,14 @@ void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o) {
       ->check(CLI::IsMember({"pose", "roi"}))
       ->capture_default_str();
   sub.add_option("--pose-model", o.pose_model,
-                 std::string("generic face model for --head-finder pose (default: $") + kFaceModelEnv + ", then next to the binary)");
+                 std::string("generic face model for --head-finder pose (default: $") + scan::kFaceModelEnv + ", then next to the binary)");
 }
 
 Result<std::optional<pose::FaceModel>> head_finder_model(const HeadFinderOptions& o) {
   if (o.finder == "roi") return std::optional<pose::FaceModel>{};
-  auto m = load_face_model(o.pose_model);
+  auto m = scan::load_face_model(o.pose_model);
   if (!m) return std::move(m).error();
-  return std::optional<pose::FaceModel>(std::move(*m));
+  return std::optional<pose::FaceModel>(std::move(m->model));
 }
 
 }  // namespace fm::tools

@@ -14,16 +14,9 @@
 #include "algo/core/result.h"
 #include "algo/pose/face_model.h"
 #include "algo/ssm/shape_model.h"
+#include "drivers/depth/fakenect_recording.h"
 
 namespace fm::tools {
-
-inline constexpr const char* kFaceModelFileName = "head_model.fmhm";
-inline constexpr const char* kFaceModelEnv = "FACEMORPH_POSE_MODEL";
-
-// The generic face model: `explicit_path` if given, else $FACEMORPH_POSE_MODEL, else
-// head_model.fmhm next to the facemorph binary (the build copies it there), else
-// ../share/facemorph/ from the binary. Errors: kNotFound naming the places looked at; the file's.
-Result<pose::FaceModel> load_face_model(const std::string& explicit_path);
 
 // The face model from the SSM mean (its surface points and its chin landmark, head frame).
 Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
@@ -33,7 +26,7 @@ Result<pose::FaceModel> face_model_from_ssm(const ssm::ShapeModel& m);
 // "roi": the nearest-blob sphere stand-in of algo/recon (a plain wall behind, nobody else).
 struct HeadFinderOptions {
   std::string finder = "pose";
-  std::string pose_model;  // generic face model file (default as load_face_model says)
+  std::string pose_model;  // generic face model file (default as scan::load_face_model says)
 };
 void add_head_finder_options(CLI::App& sub, HeadFinderOptions& o);
 // The face model for "pose", nothing for "roi". Errors: those of load_face_model.
@@ -47,6 +40,8 @@ struct PoseRun {
 // Errors: the recording's own (kIo, kParse, kNotFound), malformed ground truth (kParse).
 // frames_csv (optional): per frame: frame,candidate,found,state,trusted,rms_mm,inlier_share,
 // free_space_share,yaw_deg,pitch_deg,roll_deg,x_m,y_m,z_m (filtered pose), mask_pixels.
-Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv = nullptr);
+// replay: a calibrated sensor's intrinsics (recordings without our sidecar use the defaults).
+Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose::FaceModel& model, std::string* frames_csv = nullptr,
+                                   const ReplayOptions& replay = {});
 
 }  // namespace fm::tools

@@ -1,5 +1,10 @@
 #include "algo/surface/poisson_reconstructor.h"
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#include <unistd.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -79,8 +84,10 @@ PoissonReconstructor::PoissonReconstructor(const PoissonConfig& config) : cfg_(c
   for (std::size_t l = 0; l < levels_.size(); ++l) {
     const std::size_t n = ix(cfg_.max_resolution >> l) + 1;
     const std::size_t nodes = n * n * n;
+    // Capacity for the worst case, reserved, not filled: untouched pages cost no memory
+    // (RSS), so a face grid (about a third of the cube) makes resident only what it uses.
     for (auto* v : {&levels_[l].x, &levels_[l].b, &levels_[l].r, &levels_[l].p, &levels_[l].q, &levels_[l].diag}) {
-      v->resize(nodes);
+      v->reserve(nodes);
     }
   }
   for (auto* v : {&pos_, &nrm_}) v->reserve(cfg_.max_points);
@@ -135,6 +142,8 @@ void PoissonReconstructor::setup_grid() {
     levels_[l].ny = (cells[1] >> l) + 1;
     levels_[l].nz = (cells[2] >> l) + 1;
     levels_[l].h = h * static_cast<double>(1 << l);
+    Level& lv = levels_[l];
+    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) v->resize(lv.nodes());  // within the capacity
   }
 }
 
@@ -338,6 +347,21 @@ Result<PoissonStats> PoissonReconstructor::reconstruct(std::span<const Vec3> poi
   stats.origin = origin_;
   stats.iso = iso_;
   return stats;
+}
+
+void PoissonReconstructor::release_grids() noexcept {
+#if defined(__linux__)
+  const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  for (Level& lv : levels_) {
+    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) {
+      // Whole pages inside the vector's storage only (the allocator's bookkeeping around it stays).
+      const auto begin = reinterpret_cast<std::uintptr_t>(v->data());
+      const std::uintptr_t end = begin + v->capacity() * sizeof(float);
+      const std::uintptr_t first = (begin + page - 1) / page * page, last = end / page * page;
+      if (last > first) (void)::madvise(reinterpret_cast<void*>(first), last - first, MADV_DONTNEED);
+    }
+  }
+#endif
 }
 
 ScalarGridView PoissonReconstructor::implicit_function() const {

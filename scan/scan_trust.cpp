@@ -1,0 +1,26 @@
+#include "scan/scan_trust.h"
+
+#include <cstdio>
+
+namespace fm::scan {
+
+std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits& limits) {
+  std::vector<std::string> out;
+  for (const ssm::FitDoubt& d : ssm::assess_fit(fit, limits)) out.push_back(d.text());
+  return out;
+}
+
+std::string fused_doubt(int fused, int frames, const TrustLimits& limits) {
+  if (fused >= limits.min_fused_share * frames) return {};
+  return "only " + std::to_string(fused) + " of " + std::to_string(frames) + " frames were fused";
+}
+
+std::string ab_doubt(const FaceMeasurements& m) {
+  if (m.ab.below_chin) return {};
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "the AB_{%.2f,%.2f} path does not pass below the chin (its lowest point is %.1f mm above it)",
+                m.ab.lambda_nose, m.ab.lambda_chin, -m.ab.path_lowest_below_chin_m * 1e3);
+  return buf;
+}
+
+}  // namespace fm::scan
