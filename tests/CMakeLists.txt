@@ -112,7 +112,7 @@ fm_add_test(fm_test_recon
   LIBS fm_algo_recon fm_sim LABELS algo COST 46)
 
 fm_add_test(fm_test_ssm
-  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
+  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/fit_trust_test.cpp algo/ssm/ssm_fixtures.cpp
   LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104)
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
 

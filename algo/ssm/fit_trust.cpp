@@ -20,6 +20,13 @@ std::string FitDoubt::text() const {
       std::snprintf(buf, sizeof buf, "only %.0f %% of the model's face region found the mesh (< %.0f %%)", 100 * value,
                     100 * limit);
       break;
+    case DoubtKind::kShapeSd:
+      std::snprintf(buf, sizeof buf, "the face lies outside the shape model's span (shape %.2f sd rms > %.2f)", value, limit);
+      break;
+    case DoubtKind::kModesAtLimit:
+      std::snprintf(buf, sizeof buf, "the face lies outside the shape model's span (%.0f shape modes at their limit > %.0f)",
+                    value, limit);
+      break;
     case DoubtKind::kLandmarkOffMesh:
       std::snprintf(buf, sizeof buf, "%s is off the mesh", landmark_name(landmark));
       break;
@@ -32,9 +39,15 @@ std::string FitDoubt::text() const {
 
 std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits) {
   std::vector<FitDoubt> out;
+  out.reserve(8);  // at most 2 + 2 + 4 doubts (and no false -Wstringop-overflow of g++ 12 on growth)
   if (fit.rms_m > limits.max_rms_m) out.push_back({DoubtKind::kResidual, -1, fit.rms_m, limits.max_rms_m});
   if (fit.inlier_share < limits.min_inlier_share) {
     out.push_back({DoubtKind::kInlierShare, -1, fit.inlier_share, limits.min_inlier_share});
+  }
+  if (fit.shape_sd > limits.max_shape_sd) out.push_back({DoubtKind::kShapeSd, -1, fit.shape_sd, limits.max_shape_sd});
+  if (fit.modes_at_limit > limits.max_modes_at_limit) {
+    out.push_back({DoubtKind::kModesAtLimit, -1, static_cast<double>(fit.modes_at_limit),
+                   static_cast<double>(limits.max_modes_at_limit)});
   }
   for (std::int32_t j = 0; j < 4; ++j) {
     const auto k = static_cast<std::size_t>(j);

@@ -3,7 +3,9 @@
 // and a limits struct, so that one rule is calibrated and tested once.
 //
 // A doubt is one reason not to trust the fit: the residual of the fit, the share of the
-// model's face region that found the scan, a landmark off the mesh or with a low confidence.
+// model's face region that found the scan, a fitted shape outside the model's span (too far
+// from its mean, or too many modes at their limit), a landmark off the mesh or with a low
+// confidence.
 // Empty = trusted.
 #pragma once
 
@@ -19,9 +21,27 @@ struct TrustLimits {
   double max_rms_m = 0.002;          // the scan is not a face like the model's, or the fit is off
   double min_inlier_share = 0.45;    // too little of the model's face region found the scan
   double min_confidence = 0.3;       // a landmark's neighbourhood did not fit
+  // A face outside the model's span (issue 14): the fit follows its surface (rms, inliers and
+  // confidences look fine) by driving modes to their +-max_b_sd limit, and its landmark rows --
+  // the eyes above all, which the scan's geometry does not refine -- go wherever that puts
+  // them (measured on true meshes: eyes 10-20 mm off, D_eye up to 35 mm short, on faces with
+  // 13-23 modes at the limit and 2.0-2.5 sd rms; our own heads: 0-1 modes, 0.6-1.5 sd).
+  // Modes: for a face of the training population z_k ~ N(0, 1), P(|z_k| >= 3) = 0.0027, so of
+  // K = 39 modes more than 3 at the limit has P = 4e-6 (binomial). Shape rms: sqrt(chi2_K / K)
+  // exceeds 1.7 with P = 4e-9 under that prior; the fitted shapes of our own heads spread more
+  // than the prior says (up to 1.5, P = 1e-5), so the limit sits between the measured families.
+  std::int32_t max_modes_at_limit = 3;
+  double max_shape_sd = 1.7;
 };
 
-enum class DoubtKind : std::uint8_t { kResidual, kInlierShare, kLandmarkOffMesh, kLandmarkConfidence };
+enum class DoubtKind : std::uint8_t {
+  kResidual,
+  kInlierShare,
+  kShapeSd,        // outside the model's span: shape rms in sd
+  kModesAtLimit,    // outside the model's span: modes at +-max_b_sd
+  kLandmarkOffMesh,
+  kLandmarkConfidence,
+};
 
 struct FitDoubt {
   DoubtKind kind = DoubtKind::kResidual;
