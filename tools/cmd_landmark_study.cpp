@@ -440,8 +440,12 @@ void add_landmark_study_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--frames", o->frames, "frames per recording")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_option("--model", o->model, "shape model file");
   sub->add_option("--json-out", o->json_out, "also write the summary here");
-  sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye")->capture_default_str();
-  sub->add_option("--lambda-chin", o->params.lambda_chin, "AB: chin sphere radius / D_eye")->capture_default_str();
+  sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
+  sub->add_option("--lambda-chin", o->params.lambda_chin, "AB: chin sphere radius / D_eye")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
   add_head_finder_options(*sub, o->head);
   sub->callback([o, &chosen] { chosen = [o] { return run_study(*o); }; });
 }
