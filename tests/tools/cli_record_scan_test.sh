@@ -16,6 +16,9 @@ check scan-twin 0 scan "$work/twin" --json
 mv "$work/out" "$work/twin.json"
 same_bytes "fakenect-record recording = its sidecar twin" "$work/raw.json" "$work/twin.json"
 has_keys "$work/raw.json" morpho_e morpho_g annuli ab landmarks_fitted quality
+# AB's parameters stored with it (the Figure-6 defaults) and its own trust flag (issue 14.5).
+has_keys "$work/raw.json" ab_lambda ab_path_below_chin ab_trusted
+tr -d ' \n' < "$work/raw.json" | grep -q '"ab_lambda":{"nose":1.7,"chin":1.4}' && ok "AB lambdas 1.7 / 1.4 by default" || bad "ab_lambda: $(grep -A3 '"ab_lambda"' "$work/raw.json")"
 grep -q '"sensor_pitch_deg"' "$work/raw.prof.json" && ok "profile: the sensor tilt from the accelerometer" || bad "no tilt in the profile"
 grep -A3 '"listed"' "$work/raw.prof.json" | grep -q '"rgb": 9' && ok "profile: the RGB frames listed" || bad "rgb count: $(grep -A4 '"listed"' "$work/raw.prof.json")"
 check scan-plain 0 scan "$work/plain" --json
