@@ -55,6 +55,8 @@ nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit) {
   j["inlier_share"] = fit.inlier_share;
   j["iterations"] = fit.iterations;
   j["scale"] = fit.T_target_model.scale;
+  j["shape_sd"] = fit.shape_sd;            // the trust rule's span test (ssm::TrustLimits)
+  j["modes_at_limit"] = fit.modes_at_limit;
   nlohmann::ordered_json conf, proj;
   for (std::size_t k = 0; k < 4; ++k) {
     conf[kLandmarkNames[k]] = fit.confidence[k];

@@ -16,7 +16,8 @@ namespace fm::scan {
 // metres) and snap_distance_mm.
 nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const MeasurementParams& p);
 
-// {"rms_mm", "inlier_share", "iterations", "scale", "confidence": {...}, "projection_mm": {...}}
+// {"rms_mm", "inlier_share", "iterations", "scale", "shape_sd", "modes_at_limit", "confidence": {...},
+//  "projection_mm": {...}}
 nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit);
 
 // {"left_eye": [x,y,z], ...} (metres)

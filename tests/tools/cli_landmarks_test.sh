@@ -7,7 +7,7 @@ source "$(dirname "$0")/cli_lib.sh" "$@"
 check head 0 head --subject-seed 7 --sex m --fat 0.4 --out "$work/head.ply" --landmarks-out "$work/true.json"
 check landmarks 0 landmarks --mesh "$work/head.ply" --out "$work/auto.json"
 check landmarks-json 0 landmarks --mesh "$work/head.ply" --out "$work/auto.json" --json
-has_keys "$work/out" trusted landmarks d_eye_mm fit rms_mm inlier_share confidence
+has_keys "$work/out" trusted landmarks d_eye_mm fit rms_mm inlier_share shape_sd modes_at_limit confidence
 # The automatic landmarks are usable by `features` as they are (on the surface).
 check features-on-auto 0 features --mesh "$work/head.ply" --landmarks "$work/auto.json"
 
@@ -23,6 +23,14 @@ check no-args 2 landmarks
 # Not a face: exit status 3 with the reason.
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n5 5 5\n5.01 5 5\n5 5.01 5\n3 0 1 2\n' >"$work/tri.ply"
 check not-a-face 3 landmarks --mesh "$work/tri.ply" --out "$work/x.json"
+
+# A face outside the model's span (a foreign head, never in the model's training; issue 14): the
+# surface fits, the shape does not -- refused with that reason, the fit's figures in the JSON.
+check foreign-head 0 head --family foreign --subject-seed 3 --sex f --fat 0.5 --out "$work/foreign.ply" \
+      --landmarks-out "$work/foreign_true.json"
+check foreign-refused 3 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
+grep -q "outside the shape model's span" "$work/err" && ok "foreign head: out of span" || bad "foreign head: $(cat "$work/err")"
+has_keys "$work/out" trusted reasons shape_sd modes_at_limit
 
 # The full chain on a short recording.
 check simulate 0 simulate --out "$work/rec" --subject-seed 7 --sex m --fat 0.4 --frames 40
