@@ -28,6 +28,8 @@ nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const Mea
   j["morpho_g_curve_mm"] = curve_mm(m.morpho_g_curve_m);
   j["ab_points"] = nlohmann::ordered_json::array({point(m.ab.points[0]), point(m.ab.points[1])});
   j["ab_path_lowest_below_chin_mm"] = m.ab.path_lowest_below_chin_m * 1e3;
+  j["ab_path_below_chin"] = m.ab.below_chin;  // false: not the paper's AB (crosses the lips or cheeks)
+  j["ab_lambda"] = {{"nose", m.ab.lambda_nose}, {"chin", m.ab.lambda_chin}};
   j["geodesic_method"] = geodesic_method_name(m.geodesic);
   j["params"] = {{"steps", p.steps},
                  {"k_e", p.k_e},
@@ -53,6 +55,8 @@ nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit) {
   j["inlier_share"] = fit.inlier_share;
   j["iterations"] = fit.iterations;
   j["scale"] = fit.T_target_model.scale;
+  j["shape_sd"] = fit.shape_sd;            // the trust rule's span test (ssm::TrustLimits)
+  j["modes_at_limit"] = fit.modes_at_limit;
   nlohmann::ordered_json conf, proj;
   for (std::size_t k = 0; k < 4; ++k) {
     conf[kLandmarkNames[k]] = fit.confidence[k];
@@ -77,6 +81,8 @@ nlohmann::ordered_json quality_to_json(const FrameSummary& frames, const ScanVer
   if (v.fit) q["fit"] = fit_to_json(*v.fit);
   q["trusted"] = v.trusted;
   q["reasons"] = v.reasons;
+  q["ab_trusted"] = v.ab_trusted;
+  if (!v.ab_reason.empty()) q["ab_reason"] = v.ab_reason;
   return q;
 }
 

@@ -26,6 +26,7 @@ struct ScanOptions {
   HeadFinderOptions head;
   RecordingOptions recording;
   bool json = false;
+  MeasurementParams params;
 };
 
 int fail(const std::string& what, int status) {
@@ -52,6 +53,7 @@ int run_scan(const ScanOptions& o) {
     if (auto s = write_ply(o.mesh_out, run->mesh()); !s) return fail(s.error().message, kExitBadInput);
   }
   scan::ScanSession& session = *run->session;
+  session.set_measure_params(o.params);
   const scan::ScanVerdict v = session.label_and_measure();
   add_verdict_timings(run->profile, v);
   if (!o.profile_json.empty()) {
@@ -75,6 +77,7 @@ int run_scan(const ScanOptions& o) {
               fit.rms_m * 1e3, 100 * fit.inlier_share, fit.confidence[0], fit.confidence[1], fit.confidence[2],
               fit.confidence[3]);
   std::printf("%s", measurements_to_text(*v.measurements).c_str());
+  if (!v.ab_reason.empty()) std::printf("AB is not trusted: %s\n", v.ab_reason.c_str());
   return kExitOk;
 }
 
@@ -89,6 +92,12 @@ void add_scan_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--profile-json", o->profile_json, "write frame counts and stage timings");
   sub->add_option("--model", o->model, std::string("shape model file (default: $") + scan::kShapeModelEnv + ", then next to the binary)");
   sub->add_flag("--json", o->json, "print one JSON object: the keys of features --json, plus landmarks_fitted and quality");
+  sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye (the paper's Figure 6)")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
+  sub->add_option("--lambda-chin", o->params.lambda_chin, "AB: chin sphere radius / D_eye (the paper's Figure 6)")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
   add_head_finder_options(*sub, o->head);
   add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_scan(*o); }; });
