@@ -14,6 +14,19 @@ option(FM_BUILD_TESTS "Build the test suites" ON)
 option(FM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(FM_BUILD_TOOLS "Build the facemorph CLI and facemorphctl" ON)
 option(FM_BUILD_DAEMON "Build facemorphd" ON)
+option(FM_UNITY_BUILD "Compile the CLI, the daemon's library and the test suites as unity builds" ON)
+
+# Unity builds where the translation units share heavy headers and instantiate the same
+# templates (nlohmann::json, CLI11, GoogleTest, Eigen): compiled once per batch instead of once
+# per file. Measured on fm_tools_lib's 18 files: 52 s of CPU as one unit against about 270 s as
+# 18 (issue 19, section 3). The algorithm libraries stay one object per file: their units are
+# dominated by their own code, and a change to one recompiles only it. A file's helpers live in
+# an anonymous namespace inside a namespace of its own, so that batches do not collide.
+function(fm_unity target)
+  if(FM_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  endif()
+endfunction()
 
 # Strict warnings on our own targets only (vendor headers come in as SYSTEM).
 add_library(fm_warnings INTERFACE)

@@ -5,6 +5,7 @@ target_include_directories(fm_protocol PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(fm_protocol PUBLIC fm_algo_core nlohmann_json::nlohmann_json PRIVATE fm_warnings)
 
 add_library(fm_daemon_lib STATIC config.cpp event_loop.cpp log.cpp sd_notify.cpp sensor.cpp service.cpp worker.cpp)
+fm_unity(fm_daemon_lib)
 target_link_libraries(fm_daemon_lib
   PUBLIC fm_protocol fm_scan fm_storage fm_drv_depth Threads::Threads
   PRIVATE fm_storage_files fm_warnings)

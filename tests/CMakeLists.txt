@@ -15,6 +15,7 @@ find_program(BASH bash REQUIRED)
 function(fm_add_test name)
   cmake_parse_arguments(T "" "NO_QEMU;COST" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
+  fm_unity(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
   add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
   set(labels ${T_LABELS})
@@ -26,6 +27,12 @@ function(fm_add_test name)
     set_tests_properties(${name} PROPERTIES COST ${T_COST})
   endif()
 endfunction()
+
+# The files that replace the global operator new (to count allocations) stay out of the unity
+# batches: beside other code g++ would see their malloc-based new meet the callers' deletes.
+set_source_files_properties(algo/recon/reconstructor_test.cpp algo/pose/pose_test.cpp
+  algo/surface/poisson_allocation_test.cpp sim/session_allocation_test.cpp scan/scan_session_test.cpp
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # fm_no_qemu(<test> NO_QEMU "reason"): the same for a plain add_test() test.
 function(fm_no_qemu test)

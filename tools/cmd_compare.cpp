@@ -15,6 +15,7 @@
 #include "tools/commands.h"
 
 namespace fm::tools {
+namespace compare_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 constexpr double kTypicalIpdM = 0.063;  // without landmarks: a typical adult D_eye
@@ -81,8 +82,10 @@ int run_compare(const CompareOptions& o) {
 }
 
 }  // namespace
+}  // namespace compare_command
 
 void add_compare_command(CLI::App& app, Runner& chosen) {
+  using namespace compare_command;
   auto o = std::make_shared<CompareOptions>();
   CLI::App* sub = app.add_subcommand("compare", "surface distance of a mesh to a reference mesh");
   sub->add_option("--mesh", o->mesh, "mesh to assess (PLY)")->required();

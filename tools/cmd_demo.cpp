@@ -25,6 +25,7 @@
 #include "tools/pipeline_steps.h"
 
 namespace fm::tools {
+namespace demo_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 namespace fs = std::filesystem;
@@ -149,8 +150,10 @@ int run_demo(const DemoOptions& o) {
 }
 
 }  // namespace
+}  // namespace demo_command
 
 void add_demo_command(CLI::App& app, Runner& chosen) {
+  using namespace demo_command;
   auto o = std::make_shared<DemoOptions>();
   CLI::App* sub = app.add_subcommand("demo", "simulated scan of a generated head: record, reconstruct, measure");
   sub->add_option("--out", o->out_dir, "output directory")->capture_default_str();

@@ -11,6 +11,7 @@
 #include "tools/measurement_report.h"
 
 namespace fm::tools {
+namespace features_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct FeaturesOptions {
@@ -56,8 +57,10 @@ int run_features(const FeaturesOptions& o) {
 }
 
 }  // namespace
+}  // namespace features_command
 
 void add_features_command(CLI::App& app, Runner& chosen) {
+  using namespace features_command;
   auto o = std::make_shared<FeaturesOptions>();
   CLI::App* sub = app.add_subcommand("features", "the four measurements on a mesh with its landmarks");
   sub->add_option("--mesh", o->mesh_path, "face mesh, PLY in metres")->required();

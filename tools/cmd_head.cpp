@@ -15,6 +15,7 @@
 #include "tools/head_options.h"
 
 namespace fm::tools {
+namespace head_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct HeadOptions {
@@ -65,8 +66,10 @@ int run_head(const HeadOptions& o) {
 }
 
 }  // namespace
+}  // namespace head_command
 
 void add_head_command(CLI::App& app, Runner& chosen) {
+  using namespace head_command;
   auto o = std::make_shared<HeadOptions>();
   CLI::App* sub = app.add_subcommand("head", "generate an anatomical head with its true landmarks");
   sub->add_option("--subject-seed", o->head.subject_seed, "identity")->capture_default_str();

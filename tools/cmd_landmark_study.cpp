@@ -45,6 +45,7 @@
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
+namespace landmark_study_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 namespace fs = std::filesystem;
@@ -425,8 +426,10 @@ int run_study(const StudyOptions& o) {
 }
 
 }  // namespace
+}  // namespace landmark_study_command
 
 void add_landmark_study_command(CLI::App& app, Runner& chosen) {
+  using namespace landmark_study_command;
   auto o = std::make_shared<StudyOptions>();
   CLI::App* sub = app.add_subcommand("landmark-study", "automatic landmarks and scan measurements against the truth on simulated subjects");
   sub->add_option("--out-csv", o->out_csv, "one row per subject")->required();

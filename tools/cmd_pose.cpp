@@ -12,6 +12,7 @@
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
+namespace pose_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct PoseOptions {
@@ -57,8 +58,10 @@ int run_pose(const PoseOptions& o) {
 }
 
 }  // namespace
+}  // namespace pose_command
 
 void add_pose_command(CLI::App& app, Runner& chosen) {
+  using namespace pose_command;
   auto o = std::make_shared<PoseOptions>();
   CLI::App* sub = app.add_subcommand("pose", "head pose, Kalman filter and face segmentation over a recording");
   sub->add_option("dir", o->dir, "recording directory (fakenect format with facemorph.json)")->required();

@@ -24,6 +24,7 @@
 #include "tools/commands.h"
 
 namespace fm::tools {
+namespace pose_model_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct PoseModelOptions {
@@ -121,8 +122,10 @@ int run_pose_model(const PoseModelOptions& o) {
 }
 
 }  // namespace
+}  // namespace pose_model_command
 
 void add_pose_model_command(CLI::App& app, Runner& chosen) {
+  using namespace pose_model_command;
   auto o = std::make_shared<PoseModelOptions>();
   CLI::App* sub = app.add_subcommand("pose-model-build", "generic face model (face + neck) for pose and segmentation");
   sub->add_option("--out", o->out, "output file (.fmhm)")->required();

@@ -12,6 +12,7 @@
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
+namespace reconstruct_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct ReconstructOptions {
@@ -45,8 +46,10 @@ int run_reconstruct(const ReconstructOptions& o) {
 }
 
 }  // namespace
+}  // namespace reconstruct_command
 
 void add_reconstruct_command(CLI::App& app, Runner& chosen) {
+  using namespace reconstruct_command;
   auto o = std::make_shared<ReconstructOptions>();
   CLI::App* sub = app.add_subcommand("reconstruct", "face and neck mesh from a depth recording");
   sub->add_option("dir", o->dir, "recording directory (fakenect format; our facemorph.json sidecar is optional)")->required();

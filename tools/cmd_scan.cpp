@@ -19,6 +19,7 @@
 #include "tools/pose_steps.h"
 
 namespace fm::tools {
+namespace scan_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct ScanOptions {
@@ -82,8 +83,10 @@ int run_scan(const ScanOptions& o) {
 }
 
 }  // namespace
+}  // namespace scan_command
 
 void add_scan_command(CLI::App& app, Runner& chosen) {
+  using namespace scan_command;
   auto o = std::make_shared<ScanOptions>();
   CLI::App* sub = app.add_subcommand("scan", "recording in, four measurements out: reconstruct, label, measure");
   sub->add_option("dir", o->dir, "recording directory (fakenect format; our facemorph.json sidecar is optional)")->required();

@@ -13,6 +13,7 @@
 #include "tools/pipeline_steps.h"
 
 namespace fm::tools {
+namespace simulate_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 struct SimulateOptions {
@@ -74,8 +75,10 @@ int run_simulate(const SimulateOptions& o) {
 }
 
 }  // namespace
+}  // namespace simulate_command
 
 void add_simulate_command(CLI::App& app, Runner& chosen) {
+  using namespace simulate_command;
   auto o = std::make_shared<SimulateOptions>();
   CLI::App* sub = app.add_subcommand("simulate", "simulated Kinect v1 recording of the acquisition protocol");
   sub->add_option("--out", o->out_dir, "recording directory (fakenect format)")->required();

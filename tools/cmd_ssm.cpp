@@ -28,6 +28,7 @@
 #include "scan/scan_trust.h"
 
 namespace fm::tools {
+namespace ssm_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 namespace fs = std::filesystem;
@@ -167,8 +168,10 @@ int run_landmarks(const LandmarksOptions& o) {
 }
 
 }  // namespace
+}  // namespace ssm_command
 
 void add_ssm_build_command(CLI::App& app, Runner& chosen) {
+  using namespace ssm_command;
   auto o = std::make_shared<BuildOptions>();
   CLI::App* sub = app.add_subcommand("ssm-build", "build the face shape model (PCA) from meshes in correspondence");
   sub->add_option("--out", o->out, "model file to write")->required();
@@ -186,6 +189,7 @@ void add_ssm_build_command(CLI::App& app, Runner& chosen) {
 }
 
 void add_landmarks_command(CLI::App& app, Runner& chosen) {
+  using namespace ssm_command;
   auto o = std::make_shared<LandmarksOptions>();
   CLI::App* sub = app.add_subcommand("landmarks", "place the four landmarks on a face mesh (shape model fit)");
   sub->add_option("--mesh", o->mesh, "face mesh, PLY in metres, +y up, +z out of the face")->required();

@@ -24,6 +24,7 @@
 #include "tools/study_report.h"
 
 namespace fm::tools {
+namespace study_command {  // this command's own names (fm_tools_lib is a unity build)
 namespace {
 
 using nlohmann::ordered_json;
@@ -284,8 +285,10 @@ int run_study(const StudyOptions& o) {
 }
 
 }  // namespace
+}  // namespace study_command
 
 void add_study_command(CLI::App& app, Runner& chosen) {
+  using namespace study_command;
   auto o = std::make_shared<StudyOptions>();
   CLI::App* sub = app.add_subcommand("study", "statistics of a study table: normality, correlations, ICC, CFA");
   sub->add_option("--csv", o->csv_path, "table with a header row, comma separated; empty or NA = missing")->required();

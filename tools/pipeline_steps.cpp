@@ -1,4 +1,5 @@
 #include "tools/pipeline_steps.h"
+#include "tools/percentile.h"
 
 #include <sys/resource.h>
 
@@ -79,15 +80,6 @@ std::string frames_csv(const sim::AcquisitionParams& acq) {
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double f = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
 
 double peak_rss_mb() {
   rusage ru{};

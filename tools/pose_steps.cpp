@@ -1,4 +1,5 @@
 #include "tools/pose_steps.h"
+#include "tools/percentile.h"
 
 #include <algorithm>
 #include <array>
@@ -25,15 +26,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double f = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
 
 nlohmann::ordered_json stats(const std::vector<double>& v) {
   return {{"n", v.size()}, {"median", percentile(v, 0.5)}, {"p95", percentile(v, 0.95)}};

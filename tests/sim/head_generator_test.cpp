@@ -18,10 +18,12 @@
 #include "algo/mesh/mesh_topology.h"
 #include "sim/head_generator.h"
 
+#include "tests/support/shapes.h"
 namespace fm {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using test::min_angle;
+
 
 // Four subjects that span the parameter ranges: both sexes, fat 0 and 1, size 0.9 to 1.1.
 const std::array<sim::HeadParams, 4> kSubjects = {{
@@ -54,19 +56,6 @@ Vec3 face_normal(const TriMesh& mesh, FaceId f) {
   const Face& t = mesh.faces[ix(f)];
   const Vec3& a = mesh.vertices[ix(t[0])];
   return (mesh.vertices[ix(t[1])] - a).cross(mesh.vertices[ix(t[2])] - a);
-}
-
-// Smallest interior angle of any face (radians): catches slivers.
-double min_angle(const TriMesh& mesh) {
-  double smallest = kPi;
-  for (const Face& f : mesh.faces) {
-    for (std::size_t k = 0; k < 3; ++k) {
-      const Vec3& o = mesh.vertices[ix(f[k])];
-      const Vec3 u = mesh.vertices[ix(f[(k + 1) % 3])] - o, v = mesh.vertices[ix(f[(k + 2) % 3])] - o;
-      smallest = std::min(smallest, std::atan2(u.cross(v).norm(), u.dot(v)));
-    }
-  }
-  return smallest;
 }
 
 // Largest angle between the normals of two faces sharing an edge: a fold shows as ~180 deg.
@@ -129,8 +118,8 @@ TEST(HeadGenerator, IsACleanFaceMeshWithoutFoldsOrSlivers) {
     const double cut_y = mesh.vertices[ix(topo.boundary_loops()[0][0])].y();
     for (VertexId v : topo.boundary_loops()[0]) ASSERT_NEAR(mesh.vertices[ix(v)].y(), cut_y, 1e-12);
     EXPECT_GT(signed_volume(mesh, Vec3(0.0, cut_y, 0.0)), 0.0);
-    EXPECT_LT(max_dihedral(mesh, topo), 60.0 * kPi / 180.0);
-    EXPECT_GT(min_angle(mesh), 15.0 * kPi / 180.0);
+    EXPECT_LT(max_dihedral(mesh, topo), 60.0 * std::numbers::pi / 180.0);
+    EXPECT_GT(min_angle(mesh), 15.0 * std::numbers::pi / 180.0);
   }
 }
 

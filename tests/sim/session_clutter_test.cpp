@@ -8,24 +8,16 @@
 
 #include "sim/acquisition.h"
 #include "sim/head_generator.h"
+#include "tests/sim/small_camera.h"
 
 namespace fm::sim {
 namespace {
 
+using testing::small_camera;
+
 const GeneratedHead& head() {
   static const GeneratedHead h = generate_head({Sex::kFemale, 3, 0.0, 1.0});
   return h;
-}
-
-KinectParams small_camera(NoiseModel noise) {
-  KinectParams k;
-  k.noise = noise;
-  k.intrinsics.fx = k.intrinsics.fy = 575.816 / 4.0;
-  k.intrinsics.cx = 80.0;
-  k.intrinsics.cy = 60.0;
-  k.intrinsics.width = 160;
-  k.intrinsics.height = 120;
-  return k;
 }
 
 std::array<int, kNumPixelLabels> histogram(std::span<const PixelLabel> labels) {

@@ -7,20 +7,12 @@
 
 #include "sim/acquisition.h"
 #include "tests/support/shapes.h"
+#include "tests/sim/small_camera.h"
 
 namespace fm::sim {
 namespace {
 
-KinectParams small_camera(NoiseModel noise) {
-  KinectParams k;
-  k.noise = noise;
-  k.intrinsics.fx = k.intrinsics.fy = 575.816 / 4.0;
-  k.intrinsics.cx = 80.0;
-  k.intrinsics.cy = 60.0;
-  k.intrinsics.width = 160;
-  k.intrinsics.height = 120;
-  return k;
-}
+using testing::small_camera;
 
 struct Scene {
   TriMesh head = test::make_icosphere(0.09, 4);

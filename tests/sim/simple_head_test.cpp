@@ -16,7 +16,8 @@
 namespace fm {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using test::min_angle;
+
 
 MeshReport report(const TriMesh& mesh) { return check_mesh(mesh, MeshTopology(mesh)); }
 
@@ -48,19 +49,6 @@ double signed_volume(const TriMesh& mesh) {
   return six_v / 6.0;
 }
 
-// Smallest interior angle of any face (radians): catches slivers.
-double min_angle(const TriMesh& mesh) {
-  double smallest = kPi;
-  for (const Face& f : mesh.faces) {
-    for (std::size_t k = 0; k < 3; ++k) {
-      const Vec3& o = mesh.vertices[ix(f[k])];
-      const Vec3 u = mesh.vertices[ix(f[(k + 1) % 3])] - o, v = mesh.vertices[ix(f[(k + 2) % 3])] - o;
-      smallest = std::min(smallest, std::atan2(u.cross(v).norm(), u.dot(v)));
-    }
-  }
-  return smallest;
-}
-
 // A triangle whose vertices lie on a sphere of radius R and whose edges are at most e is at
 // least sqrt(R^2 - e^2 / 3) from the centre (its circumradius is at most e / sqrt 3), so the
 // inscribed polyhedron's area is between (1 - e^2 / (3 R^2)) and 1 times the sphere's area.
@@ -81,12 +69,12 @@ TEST(Shapes, PlaneDiskIsTheInscribedPolygon) {
   const int rings = 25;  // round(r / e)
   EXPECT_EQ(disk.num_vertices(), static_cast<std::size_t>(1 + 3 * rings * (rings + 1)));
   const double n = 6.0 * rings;  // vertices on the boundary circle
-  EXPECT_NEAR(total_area(disk), 0.5 * n * r * r * std::sin(2.0 * kPi / n), 1e-12);
-  EXPECT_LT(total_area(disk), kPi * r * r);
-  EXPECT_GT(total_area(disk), kPi * r * r * (1.0 - std::pow(2.0 * kPi / n, 2) / 6.0));
+  EXPECT_NEAR(total_area(disk), 0.5 * n * r * r * std::sin(2.0 * std::numbers::pi / n), 1e-12);
+  EXPECT_LT(total_area(disk), std::numbers::pi * r * r);
+  EXPECT_GT(total_area(disk), std::numbers::pi * r * r * (1.0 - std::pow(2.0 * std::numbers::pi / n, 2) / 6.0));
   for (const Face& f : disk.faces) ASSERT_GT(face_normal(disk, f).z(), 0.0);
   EXPECT_NEAR(mean_edge_length(disk), e, 0.15 * e);
-  EXPECT_GT(min_angle(disk), 40.0 * kPi / 180.0);
+  EXPECT_GT(min_angle(disk), 40.0 * std::numbers::pi / 180.0);
 }
 
 TEST(Shapes, PlaneGridCoversTheSquare) {
@@ -112,10 +100,10 @@ TEST(Shapes, IcosphereIsClosedOutwardAndOnTheSphere) {
         << rep.summary();
     expect_on_sphere(sphere, r);
     const double factor = inscribed_area_factor(r, max_edge_length(sphere));
-    EXPECT_LT(total_area(sphere), 4.0 * kPi * r * r);
-    EXPECT_GT(total_area(sphere), 4.0 * kPi * r * r * factor);
-    EXPECT_LT(signed_volume(sphere), 4.0 / 3.0 * kPi * r * r * r);
-    EXPECT_GT(signed_volume(sphere), 4.0 / 3.0 * kPi * r * r * r * std::pow(factor, 1.5));
+    EXPECT_LT(total_area(sphere), 4.0 * std::numbers::pi * r * r);
+    EXPECT_GT(total_area(sphere), 4.0 * std::numbers::pi * r * r * factor);
+    EXPECT_LT(signed_volume(sphere), 4.0 / 3.0 * std::numbers::pi * r * r * r);
+    EXPECT_GT(signed_volume(sphere), 4.0 / 3.0 * std::numbers::pi * r * r * r * std::pow(factor, 1.5));
   }
 }
 
@@ -125,7 +113,7 @@ TEST(Shapes, GeodesicSphereAnyFrequency) {
   EXPECT_EQ(report(sphere).boundary_loops, 0);
   EXPECT_EQ(report(sphere).inconsistent_orientation_edges, 0);
   EXPECT_GT(signed_volume(sphere), 0.0);
-  EXPECT_GT(min_angle(sphere), 45.0 * kPi / 180.0);
+  EXPECT_GT(min_angle(sphere), 45.0 * std::numbers::pi / 180.0);
 }
 
 TEST(Shapes, SphereWithMillimetreEdges) {
@@ -134,8 +122,8 @@ TEST(Shapes, SphereWithMillimetreEdges) {
   EXPECT_NEAR(mean_edge_length(sphere), e, 0.1 * e);
   expect_on_sphere(sphere, r);
   const double factor = inscribed_area_factor(r, max_edge_length(sphere));
-  EXPECT_LT(total_area(sphere), 4.0 * kPi * r * r);
-  EXPECT_GT(total_area(sphere), 4.0 * kPi * r * r * factor);
+  EXPECT_LT(total_area(sphere), 4.0 * std::numbers::pi * r * r);
+  EXPECT_GT(total_area(sphere), 4.0 * std::numbers::pi * r * r * factor);
   EXPECT_GT(signed_volume(sphere), 0.0);
 }
 
@@ -148,8 +136,8 @@ TEST(Shapes, OpenCylinderIsTheInscribedPrism) {
       << rep.summary();
   // Consecutive rings are offset by half a step, so every face has its base (a chord c) on one
   // ring and its apex half-way round on the next: height sqrt(dy^2 + sagitta^2).
-  const double n = std::round(2.0 * kPi * r / e);
-  const double chord = 2.0 * r * std::sin(kPi / n), sagitta = r * (1.0 - std::cos(kPi / n));
+  const double n = std::round(2.0 * std::numbers::pi * r / e);
+  const double chord = 2.0 * r * std::sin(std::numbers::pi / n), sagitta = r * (1.0 - std::cos(std::numbers::pi / n));
   const double bands = std::round(h / (chord * std::sqrt(3.0) / 2.0)), dy = h / bands;
   EXPECT_NEAR(total_area(cyl), n * chord * bands * std::hypot(dy, sagitta), 1e-12);
   EXPECT_GT(total_area(cyl), n * chord * h);  // more than the inscribed prism
@@ -159,7 +147,7 @@ TEST(Shapes, OpenCylinderIsTheInscribedPrism) {
   }
   for (const Vec3& v : cyl.vertices) ASSERT_NEAR(std::hypot(v.x(), v.z()), r, 1e-15);
   EXPECT_NEAR(mean_edge_length(cyl), e, 0.1 * e);
-  EXPECT_GT(min_angle(cyl), 50.0 * kPi / 180.0);
+  EXPECT_GT(min_angle(cyl), 50.0 * std::numbers::pi / 180.0);
 }
 
 TEST(Shapes, SphereCapHasOneBoundaryAtTheCapAngle) {
@@ -168,12 +156,12 @@ TEST(Shapes, SphereCapHasOneBoundaryAtTheCapAngle) {
   EXPECT_TRUE(report(mesh).is_clean_face_mesh()) << report(mesh).summary();
   expect_on_sphere(mesh, r);
   const double factor = inscribed_area_factor(r, max_edge_length(mesh));
-  const double cap_area = 2.0 * kPi * r * r * (1.0 - std::cos(cap));
+  const double cap_area = 2.0 * std::numbers::pi * r * r * (1.0 - std::cos(cap));
   EXPECT_LT(total_area(mesh), cap_area);
   // The boundary chords project to great-circle arcs that cut off slivers along the boundary
   // circle (geodesic curvature |cot cap| / r): at most perimeter x curvature x e^2 / 12.
   const double e_max = max_edge_length(mesh);
-  const double slivers = 2.0 * kPi * r * std::sin(cap) * std::abs(1.0 / std::tan(cap)) / r * e_max * e_max / 12.0;
+  const double slivers = 2.0 * std::numbers::pi * r * std::sin(cap) * std::abs(1.0 / std::tan(cap)) / r * e_max * e_max / 12.0;
   EXPECT_GT(total_area(mesh), cap_area * factor - 2.0 * slivers);
   const MeshTopology topo(mesh);
   for (VertexId v : topo.boundary_loops()[0]) {
@@ -181,7 +169,7 @@ TEST(Shapes, SphereCapHasOneBoundaryAtTheCapAngle) {
   }
   for (const Face& f : mesh.faces) ASSERT_GT(face_normal(mesh, f).dot(centroid(mesh, f)), 0.0);
   EXPECT_NEAR(mean_edge_length(mesh), e, 0.15 * e);
-  EXPECT_GT(min_angle(mesh), 35.0 * kPi / 180.0);
+  EXPECT_GT(min_angle(mesh), 35.0 * std::numbers::pi / 180.0);
 }
 
 TEST(Shapes, JitterIsTangentialAndDeterministic) {
@@ -242,7 +230,7 @@ TEST(SimpleHead, FacesPointAwayFromTheCentre) {
   for (const Face& f : head().mesh.faces) {
     ASSERT_GT(face_normal(head().mesh, f).dot(centroid(head().mesh, f) - centre), 0.0);
   }
-  EXPECT_GT(min_angle(head().mesh), 15.0 * kPi / 180.0);
+  EXPECT_GT(min_angle(head().mesh), 15.0 * std::numbers::pi / 180.0);
 }
 
 TEST(SimpleHead, FaceEdgesAreAboutOneAndAHalfMillimetres) {

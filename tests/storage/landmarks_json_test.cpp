@@ -81,7 +81,7 @@ TEST(LandmarksJson, ParsesIntegersAndIgnoresExtraKeys) {
   EXPECT_EQ(lm->chin, Vec3(0, -0.09, 0.09));
 }
 
-struct BadCase {
+struct BadJsonCase {
   std::string name;
   std::string text;
   std::string word;
@@ -90,7 +90,7 @@ struct BadCase {
 TEST(LandmarksJson, MalformedInputNamesTheProblem) {
   std::string missing_chin(kGood);
   missing_chin.replace(missing_chin.find("\"chin\""), 6, "\"jaw\"");
-  const std::vector<BadCase> cases = {
+  const std::vector<BadJsonCase> cases = {
       {"invalid json", "{\"left_eye\": [1, 2, 3]", "invalid JSON"},
       {"empty", "", "invalid JSON"},
       {"trailing comma", with_value("chin", "[0, 0, 0,]"), "invalid JSON"},
@@ -110,7 +110,7 @@ TEST(LandmarksJson, MalformedInputNamesTheProblem) {
       {"negative overflow", with_value("left_eye", "[-1e400, 2, 3]"), "'left_eye': number is not finite"},
       {"overflow in extra key", R"({"odd\nkey": 1e999})", "'odd?key': number is not finite"},
   };
-  for (const BadCase& c : cases) {
+  for (const BadJsonCase& c : cases) {
     SCOPED_TRACE(c.name);
     Result<FaceLandmarks> lm = parse_landmarks_json(c.text);
     ASSERT_FALSE(lm.ok());

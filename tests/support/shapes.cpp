@@ -286,4 +286,16 @@ void jitter_vertices(TriMesh& mesh, double amplitude_m, unsigned seed) {
   }
 }
 
+double min_angle(const TriMesh& mesh) {
+  double smallest = kPi;
+  for (const Face& f : mesh.faces) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Vec3& o = mesh.vertices[ix(f[k])];
+      const Vec3 u = mesh.vertices[ix(f[(k + 1) % 3])] - o, v = mesh.vertices[ix(f[(k + 2) % 3])] - o;
+      smallest = std::min(smallest, std::atan2(u.cross(v).norm(), u.dot(v)));
+    }
+  }
+  return smallest;
+}
+
 }  // namespace fm::test

@@ -50,4 +50,7 @@ TriMesh make_sphere_cap(double radius_m, double cap_angle_rad, double edge_m);
 // std::mt19937 output is scaled by hand, not through a library distribution).
 void jitter_vertices(TriMesh& mesh, double amplitude_m, unsigned seed);
 
+// Smallest interior angle of any face (radians): catches slivers.
+double min_angle(const TriMesh& mesh);
+
 }  // namespace fm::test

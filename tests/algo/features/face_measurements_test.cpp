@@ -14,7 +14,6 @@
 namespace fm {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 // Landmarks placed on a sphere of radius R centred at the origin, "face" towards +z.
 FaceLandmarks sphere_landmarks(double R) {
@@ -67,15 +66,15 @@ TEST(FaceMeasurements, SphereMatchesAnalyticValues) {
   EXPECT_NEAR(D, (s.lm.left_eye - s.lm.right_eye).norm(), 1e-5);
   // Morpho_E: sections 2 pi r sqrt(1 - r^2/4R^2) grow up to r = sqrt(2) R > R_E: max at R_E.
   const double re = 1.5 * D;
-  const double morpho_e = 2 * kPi * re * std::sqrt(1 - re * re / (4 * R * R));
+  const double morpho_e = 2 * std::numbers::pi * re * std::sqrt(1 - re * re / (4 * R * R));
   EXPECT_NEAR(m.morpho_e_m, morpho_e, 1e-3 * morpho_e);
   EXPECT_EQ(m.morpho_e_curve_m.size(), 20u);
   // Morpho_G: geodesic circles 2 pi R sin(rho/R) grow up to rho = pi R / 2 > R_G: max at R_G.
   const double rg = 1.65 * D;
-  const double morpho_g = 2 * kPi * R * std::sin(rg / R);
+  const double morpho_g = 2 * std::numbers::pi * R * std::sin(rg / R);
   EXPECT_NEAR(m.morpho_g_m, morpho_g, 0.005 * morpho_g);
   // Annuli: by Archimedes the area within distance r of a point of the sphere is pi r^2.
-  const double annuli = kPi * (std::pow(1.55 * D, 2) - std::pow(1.4 * D, 2));
+  const double annuli = std::numbers::pi * (std::pow(1.55 * D, 2) - std::pow(1.4 * D, 2));
   EXPECT_NEAR(m.annuli_m2, annuli, 2e-3 * annuli);
   // AB: great-circle arc between the two points where the spheres meet.
   const double ab = analytic_ab(R, m.landmarks.on_surface.nose_tip, m.landmarks.on_surface.chin, p.lambda_nose * D,
@@ -117,7 +116,7 @@ TEST(FaceMeasurements, ConvergesAsTheMeshIsRefined) {
     auto r = measurer.measure(lm, p);
     ASSERT_TRUE(r.ok()) << r.error().message;
     const double D = r->d_eye_m;
-    const double truth = 2 * kPi * R * std::sin(1.65 * D / R);
+    const double truth = 2 * std::numbers::pi * R * std::sin(1.65 * D / R);
     const double err = std::abs(r->morpho_g_m / truth - 1);
     std::printf("edge %.0f mm: morpho_g relative error %.4f%%\n", h * 1e3, 100 * err);
     EXPECT_LT(err, previous);

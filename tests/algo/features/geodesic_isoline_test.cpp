@@ -13,7 +13,6 @@
 namespace fm {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 // A linear interpolant of |x| on triangles of size h sits at most h^2/(2r) from the cone, so the
 // iso-line moves by that much and its length by the factor h^2/(2 r^2).
@@ -41,7 +40,7 @@ TEST(GeodesicIsoline, GeodesicCirclesOnPlaneAndSphere) {
     std::vector<double> levels{0.02, 0.05, 0.1}, lengths(3);
     isoline_lengths(m, dist, levels, lengths);
     for (std::size_t i = 0; i < levels.size(); ++i) {
-      const double truth = 2 * kPi * levels[i];
+      const double truth = 2 * std::numbers::pi * levels[i];
       EXPECT_NEAR(lengths[i], truth, truth * (0.005 + interpolation_tolerance(1.4 * h, levels[i])));
     }
   }
@@ -58,7 +57,7 @@ TEST(GeodesicIsoline, GeodesicCirclesOnPlaneAndSphere) {
     isoline_lengths(m, exact, levels, le);
     isoline_lengths(m, dijkstra, levels, ld);
     for (std::size_t i = 0; i < levels.size(); ++i) {
-      const double truth = 2 * kPi * R * std::sin(levels[i] / R);
+      const double truth = 2 * std::numbers::pi * R * std::sin(levels[i] / R);
       std::printf("sphere geodesic circle rho=%.0f mm: exact %+.3f%%, dijkstra %+.3f%%\n", levels[i] * 1e3,
                   100 * (le[i] / truth - 1), 100 * (ld[i] / truth - 1));
       EXPECT_NEAR(le[i], truth, truth * (0.005 + interpolation_tolerance(1.4 * h, levels[i])));

@@ -1,6 +1,7 @@
 #include "algo/recon/icp.h"
 
 #include <cmath>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -10,7 +11,6 @@
 namespace fm::recon {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Frame A of the head fused at the identity and raycast: the model ICP tracks against. The
 // bilateral-filtered depth is fused (the pipeline fuses the raw one), so that the model and an
@@ -52,7 +52,7 @@ struct Fixture {
 
 Eigen::Isometry3d motion(double yaw_deg, double pitch_deg, const Vec3& t) {
   Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
-  d.linear() = (Eigen::AngleAxisd(yaw_deg * kPi / 180, Vec3::UnitY()) * Eigen::AngleAxisd(pitch_deg * kPi / 180, Vec3::UnitX()))
+  d.linear() = (Eigen::AngleAxisd(yaw_deg * std::numbers::pi / 180, Vec3::UnitY()) * Eigen::AngleAxisd(pitch_deg * std::numbers::pi / 180, Vec3::UnitX()))
                    .toRotationMatrix();
   d.translation() = t;
   return d;
@@ -65,7 +65,7 @@ void expect_pose_near(const Pose& est, const Eigen::Isometry3d& truth, const Vec
   const Pose T = truth.cast<float>();
   const Pose err = T.inverse() * est;
   const Vec3f c_cam = T.inverse() * pivot_world;
-  const double deg = rotation_angle_rad(err) * 180.0 / kPi, mm = (est * c_cam - pivot_world).norm() * 1e3;
+  const double deg = rotation_angle_rad(err) * 180.0 / std::numbers::pi, mm = (est * c_cam - pivot_world).norm() * 1e3;
   std::printf("pose error %.3f mm, %.3f deg\n", mm, deg);
   EXPECT_LT(mm, max_m * 1e3);
   EXPECT_LT(deg, max_deg);

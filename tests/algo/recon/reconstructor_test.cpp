@@ -1,6 +1,7 @@
 #include "algo/recon/reconstructor.h"
 
 #include <algorithm>
+#include <numbers>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -35,7 +36,6 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace fm::recon {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // A head turning +-12 deg over 24 frames (about the angular speed of the real protocol's
 // +-40 deg over 150 frames), Kinect v1 noise, wall behind.
@@ -70,7 +70,7 @@ TEST(Reconstructor, TracksASimulatedTurn) {
     const Pose truth = test::true_T_world_cam(s, k).cast<float>();
     const Pose err = truth.inverse() * r.T_world_cam;
     const Vec3f c = rec.volume().centre();
-    rot_deg.push_back(rotation_angle_rad(err) * 180.0 / kPi);
+    rot_deg.push_back(rotation_angle_rad(err) * 180.0 / std::numbers::pi);
     trans_mm.push_back((r.T_world_cam * (truth.inverse() * c) - c).norm() * 1e3);
     std::printf("frame %2zu: %s fused %d rms %.2f mm inliers %5d (%.2f) it %2d | err %.3f deg %.3f mm\n", k,
                 track_quality_name(r.quality), r.fused ? 1 : 0, r.icp.rms_m * 1e3, r.icp.inliers,
@@ -173,7 +173,7 @@ FrameResult process_guided(Reconstructor& rec, const std::vector<std::uint16_t>&
   if (T_cam_head != nullptr) {
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     const Vec3 axis = Vec3(u(rng), u(rng), u(rng)).normalized();
-    const Eigen::AngleAxisd err(2.0 * kPi / 180.0, axis);
+    const Eigen::AngleAxisd err(2.0 * std::numbers::pi / 180.0, axis);
     Eigen::Isometry3d T = *T_cam_head;
     T.linear() = T.linear() * err.toRotationMatrix();
     T.translation() += 0.003 * Vec3(u(rng), u(rng), u(rng)).normalized();
@@ -206,7 +206,7 @@ TEST(Reconstructor, HeadPoseReseedsTrackingAfterAJump) {
       EXPECT_TRUE(r.fused);
       // ICP, not the seed, sets the pose: the error is well below the seed's (2 x 2 deg).
       const Pose err = test::true_T_world_cam(s, k).cast<float>().inverse() * r.T_world_cam;
-      EXPECT_LT(rotation_angle_rad(err) * 180.0 / kPi, 1.0) << k;
+      EXPECT_LT(rotation_angle_rad(err) * 180.0 / std::numbers::pi, 1.0) << k;
     }
   }
 }
