@@ -21,6 +21,10 @@ function(fm_add_test name)
   set(labels ${T_LABELS})
   if(DEFINED T_NO_QEMU)
     list(APPEND labels no-qemu)
+    if(CMAKE_CROSSCOMPILING)
+      # Not run under qemu, so not built by the cross build's default target either.
+      set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
   endif()
   set_tests_properties(${name} PROPERTIES LABELS "${labels}")
   if(DEFINED T_COST)
@@ -145,13 +149,22 @@ if(FM_BUILD_DAEMON)
     string(REPLACE ";" "|" FM_EMULATOR_LIST "${CMAKE_CROSSCOMPILING_EMULATOR}")
     fm_add_test(fm_test_daemon_e2e
       SOURCES daemon/daemon_e2e_test.cpp daemon/daemon_harness.cpp
-      LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150)
+      LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150
+      NO_QEMU "ten daemons, five scans: the socket, signals and SQLite are the kernel's and the library's, not the CPU's; fm_test_daemon_board runs one whole scan under qemu")
     target_compile_definitions(fm_test_daemon_e2e PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
       FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
       FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
     add_dependencies(fm_test_daemon_e2e facemorphd)
+    # The board's binary end to end: enrol, scan, store, history, restart (aarch64 arithmetic
+    # through the daemon's own pipeline and database), the one e2e case run under qemu.
+    if(CMAKE_CROSSCOMPILING)
+      set_target_properties(fm_test_daemon_e2e PROPERTIES EXCLUDE_FROM_ALL OFF)
+      add_test(NAME fm_test_daemon_board
+               COMMAND fm_test_daemon_e2e --gtest_brief=1 --gtest_filter=Daemon.ScansStoresAndAnswersHistoryAcrossARestart)
+      set_tests_properties(fm_test_daemon_board PROPERTIES LABELS daemon COST 60)
+    endif()
   endif()
 
   add_test(NAME daemon.units COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/units_test.sh

@@ -10,20 +10,23 @@ set_tests_properties(cli.study PROPERTIES LABELS tools COST 6)
 add_test(NAME cli.simulate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_simulate_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.simulate PROPERTIES LABELS tools COST 113)
+fm_no_qemu(cli.simulate NO_QEMU "the simulator's arithmetic is checked under qemu by fm_test_sim, the recording format by fm_test_drivers and drivers.fakenect_replay")
 add_test(NAME cli.reconstruct COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_reconstruct_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.reconstruct PROPERTIES LABELS tools COST 76)
 add_test(NAME cli.landmarks COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_landmarks_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.landmarks PROPERTIES LABELS tools COST 115)
+fm_no_qemu(cli.landmarks NO_QEMU "the fit's arithmetic is checked under qemu by fm_test_ssm and fm_test_scan; the CLI around it is the same code on both")
 add_test(NAME cli.pose COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_pose_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.pose PROPERTIES LABELS tools COST 90)
+fm_no_qemu(cli.pose NO_QEMU "the pose stage's arithmetic is checked under qemu by fm_test_pose and fm_test_scan; the CLI around it is the same code on both")
 if(FM_BUILD_DAEMON)
   add_test(NAME cli.facemorphctl COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_facemorphctl_test.sh
            $<TARGET_FILE:facemorph> $<TARGET_FILE:facemorphd> $<TARGET_FILE:facemorphctl>)
   set_tests_properties(cli.facemorphctl PROPERTIES LABELS tools)
-  fm_no_qemu(cli.facemorphctl NO_QEMU "a thin client of the protocol, which fm_test_daemon and fm_test_daemon_e2e run under qemu (the daemon included)")
+  fm_no_qemu(cli.facemorphctl NO_QEMU "a thin client of the protocol, which fm_test_daemon and fm_test_daemon_board run under qemu (the daemon included)")
 endif()
 add_test(NAME cli.record_scan COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_record_scan_test.sh $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.record_scan PROPERTIES LABELS tools)
