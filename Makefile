@@ -80,7 +80,9 @@ cross-test: cross-build
 	  echo "cross-test: not run under qemu (label no-qemu):"; echo "$$excluded"; \
 	  echo "cross-test: reasons (NO_QEMU in tests/):"; \
 	  cd $(CURDIR) && grep -rnE --include=CMakeLists.txt '^[^#]*NO_QEMU "' tests | sed 's/^/  /'; \
-	else echo "cross-test: no test is labelled no-qemu; running all under qemu"; fi
+	else echo "cross-test: no test is labelled no-qemu; running all under qemu"; fi; \
+	echo "cross-test: tests left out of the qemu run inside a suite (QEMU_SKIP in tests/):"; \
+	cd $(CURDIR) && grep -rnE --include=CMakeLists.txt '^[^#]*QEMU_SKIP(_WHY)? "' tests | sed 's/^/  /'
 	cd $(CROSS_DIR) && ctest --output-on-failure --no-tests=error -j$(JOBS) -LE no-qemu
 
 test: test-host test-asan cross-test

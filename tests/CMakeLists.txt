@@ -5,19 +5,32 @@ target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
 
 find_program(BASH bash REQUIRED)
 
-# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [COST seconds] [NO_QEMU "reason"])
+# fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [COST seconds] [NO_QEMU "reason"]
+#             [QEMU_SKIP "Suite.Test:Suite.Other" QEMU_SKIP_WHY "reason"])
 # One executable per suite and one ctest test per executable: a suite builds its shared
 # fixtures (generated heads, sphere meshes) once, which matters under ASan and qemu-aarch64
 # (10-30x slower). `ctest -R <suite>` selects a suite; `--gtest_filter` one test inside it.
+# QEMU_SKIP leaves the named tests out of the emulated run only (their reason is required): tests
+# that repeat, over more heads or frames, arithmetic another test of the suite already runs there,
+# or that check what does not depend on the CPU (allocation counts).
 # NO_QEMU keeps the suite out of the emulated aarch64 run (label no-qemu, toolchain/README.md);
 # the reason is required. COST (seconds under qemu-aarch64, measured) makes ctest -j start the
 # longest suites first, so that a long one does not start last and run alone.
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "NO_QEMU;COST" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "NO_QEMU;COST;QEMU_SKIP;QEMU_SKIP_WHY" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   fm_unity(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
-  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+  set(args --gtest_brief=1)
+  if(DEFINED T_QEMU_SKIP)
+    if(NOT T_QEMU_SKIP_WHY)
+      message(FATAL_ERROR "fm_add_test(${name}): QEMU_SKIP needs its reason (QEMU_SKIP_WHY)")
+    endif()
+    if(CMAKE_CROSSCOMPILING)
+      list(APPEND args --gtest_filter=-${T_QEMU_SKIP})
+    endif()
+  endif()
+  add_test(NAME ${name} COMMAND ${name} ${args})
   set(labels ${T_LABELS})
   if(DEFINED T_NO_QEMU)
     list(APPEND labels no-qemu)
@@ -74,7 +87,9 @@ fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
           sim/session_clutter_test.cpp sim/session_allocation_test.cpp sim/implicit_mesher_test.cpp
           sim/session_extras_test.cpp
-  LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim COST 100)
+  LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim COST 100
+  QEMU_SKIP "HeadGenerator.FatteningSeriesGrowsEveryMeasurement:HeadGenerator.TopologyIsTheSameForEveryone"
+  QEMU_SKIP_WHY "ten and twelve more heads of the arithmetic the other generator tests run on aarch64; the topology is integer")
 # Two 60k-vertex foreign heads (some millions of field evaluations: ~3 s here, minutes under
 # qemu); plain double arithmetic and seeded std::mt19937, nothing that differs on aarch64.
 fm_add_test(fm_test_sim_foreign
@@ -124,17 +139,23 @@ fm_add_test(fm_test_recon
 
 fm_add_test(fm_test_ssm
   SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/fit_trust_test.cpp algo/ssm/ssm_fixtures.cpp
-  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104)
+  LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104
+  QEMU_SKIP "FitShapeModel.LabelsHeldOutPartialNoisyHeadsInUnknownPose"
+  QEMU_SKIP_WHY "five held-out fits of the arithmetic LabelsARemeshedHeadOfAnotherTopology runs on aarch64")
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
 
 fm_add_test(fm_test_pose
   SOURCES algo/pose/pose_test.cpp
-  LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo COST 65)
+  LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo COST 65
+  QEMU_SKIP "FaceSegmenter.SegmentsFaceAndNeckInARoomWhileTheHeadTurns"
+  QEMU_SKIP_WHY "a whole room turn; the pose and segmentation arithmetic runs on aarch64 in ProcessGuided and HeadPose")
 target_compile_definitions(fm_test_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
 
 fm_add_test(fm_test_scan
   SOURCES scan/scan_session_test.cpp
-  LIBS fm_scan fm_storage_files fm_sim fm_algo_surface LABELS scan COST 40)
+  LIBS fm_scan fm_storage_files fm_sim fm_algo_surface LABELS scan COST 40
+  QEMU_SKIP "ScanSession.PushAllocatesNothing"
+  QEMU_SKIP_WHY "allocation counts do not depend on the CPU; the session arithmetic runs on aarch64 in the other tests")
 target_compile_definitions(fm_test_scan PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
 
 if(FM_BUILD_DAEMON)
