@@ -79,6 +79,12 @@ fm_add_test(fm_test_drivers
   SOURCES drivers/fakenect_recording_test.cpp
   LIBS fm_drv_depth fm_storage_files LABELS drivers)
 
+# OpenNI2 itself (Debian's libopenni2 2.2 and its drivers): the DummyDevice through the live
+# ring, .oni files the suite records with OpenNI2's Recorder and plays through OniFile.
+fm_add_test(fm_test_openni2
+  SOURCES drivers/openni2_source_test.cpp
+  LIBS fm_drv_depth PkgConfig::OPENNI2 LABELS drivers)
+
 # Replay through libfreenect itself (the C check program uses only libfreenect's API).
 add_executable(fm_fakenect_replay_check drivers/fakenect_replay_check.c)
 target_link_libraries(fm_fakenect_replay_check PRIVATE PkgConfig::FREENECT)

@@ -7,6 +7,13 @@ find_package(SQLite3 3.37 REQUIRED)             # imported target SQLite::SQLite
 find_package(PkgConfig REQUIRED)
 # libfreenect: the fakenect replay test links the real API (its fakenect build replays recordings).
 pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+# OpenNI2 (Debian 2.2: libopenni2-dev): Asus Xtion / PrimeSense / Orbbec depth sensors and .oni
+# playback (drivers/depth/openni2_source). Its .pc file is arch-independent (/usr/share/pkgconfig)
+# and says -L/usr/lib; the library itself is in the multiarch directory, which the imported
+# target resolves through CMAKE_LIBRARY_ARCHITECTURE (x86_64 or aarch64, toolchain file). The
+# drivers (DummyDevice, OniFile, PS1080, PSLink) are loaded at run time from OpenNI2/Drivers
+# beside the library (package libopenni2-0 of the target's architecture).
+pkg_check_modules(OPENNI2 REQUIRED IMPORTED_TARGET libopenni2)
 if(FM_BUILD_TOOLS OR FM_BUILD_DAEMON)
   find_package(CLI11 2.1 REQUIRED)
 endif()
