@@ -2,8 +2,11 @@
 //   [--frames 150] [--yaw-deg 40] [--distance-m 0.8] [--noise kinect1|none]
 //   [--background wall|none] [--seed S] [--preview-png P.png]
 //   [--scene clean|room] [--hand-frames A:B] [--turn-speed F] [--empty-frames N] [--labels]
+//   [--depth-format raw11|mm]
 // Writes a fakenect recording of the acquisition protocol with its ground truth; with --labels
 // or any clutter also groundtruth/labels/NNNN.pgm (sim::PixelLabel per pixel) and frames.csv.
+// --depth-format mm: the frames in millimetres (as an OpenNI2 sensor gives them) instead of
+// the Kinect's disparity.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -25,7 +28,7 @@ struct SimulateOptions {
   std::string scene = "clean";
   std::string hand_frames;  // "A:B", empty = none (room: 60:70)
   bool labels = false;
-  std::string format = "facemorph", groundtruth_out;
+  std::string format = "facemorph", groundtruth_out, depth_format = "raw11";
   bool accel = false;
   int rgb_every = 6;
 };
@@ -67,6 +70,7 @@ int run_simulate(const SimulateOptions& o) {
   spec.accel = o.accel;
   spec.rgb_every = o.rgb_every;
   spec.groundtruth_dir = o.groundtruth_out;
+  spec.depth_format = o.depth_format;
   auto frames = write_simulated_recording(*head, spec, o.out_dir);
   if (!frames) return fail(frames.error().message, kExitBadInput);
   std::printf("facemorph simulate: %d frames of %s written to %s\n", *frames, head->description.c_str(), o.out_dir.c_str());
@@ -118,6 +122,11 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
       ->capture_default_str();
   sub->add_option("--groundtruth-out", o->groundtruth_out,
                   "fakenect-record: write the ground truth (head.ply, landmarks.json, poses.csv) here, outside the recording");
+  sub->add_option("--depth-format", o->depth_format,
+                  "raw11 (the Kinect's 11-bit disparity, as libfreenect gives it) or mm (the same frames in millimetres, "
+                  "round(z * 1000), 0 = no data, as OpenNI2 gives them; sidecar depth_format \"mm\"; --format facemorph only)")
+      ->check(CLI::IsMember({"raw11", "mm"}))
+      ->capture_default_str();
   sub->callback([o, &chosen] { chosen = [o] { return run_simulate(*o); }; });
 }
 

@@ -152,8 +152,16 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   const std::filesystem::path gt = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
                                    : record_format             ? std::filesystem::path()
                                                                : dir / "groundtruth";
+  if (spec.depth_format != "raw11" && spec.depth_format != "mm") {
+    return make_error(ErrorCode::kInvalidArgument, "--depth-format: raw11 or mm, not '" + spec.depth_format + "'");
+  }
+  const bool millimetres = spec.depth_format == "mm";
+  if (millimetres && record_format) {
+    return make_error(ErrorCode::kInvalidArgument, "--depth-format mm needs --format facemorph (fakenect-record's frames are disparities)");
+  }
   RecordingSidecar sidecar;
   sidecar.intrinsics = kinect.intrinsics;
+  sidecar.encoding = millimetres ? DepthEncoding::kMillimetres : DepthEncoding::kKinectDisparity11;
   sidecar.sidecar_json_extra = extra.dump();
   sidecar.write = !record_format;
   auto writer = FakenectWriter::create(dir, sidecar);
@@ -176,11 +184,16 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   }
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) *
                                  static_cast<std::size_t>(kinect.intrinsics.height));
+  std::vector<std::uint16_t> mm(millimetres ? raw.size() : 0);
   for (int i = 0; i < renderer.num_frames(); ++i) {
     renderer.render(i, raw);
     const double t = t0 + renderer.trajectory().time_s[static_cast<std::size_t>(i)];
     const auto ts = static_cast<std::uint32_t>(i) * 2000000u;
-    if (auto s = writer->write_depth(raw, t, ts); !s) return std::move(s).error();
+    if (millimetres) {
+      // The depth each disparity stands for, rounded to the millimetre (no data stays 0).
+      for (std::size_t k = 0; k < raw.size(); ++k) mm[k] = static_cast<std::uint16_t>(std::lround(kinect_raw_to_metres(raw[k]) * 1000.0));
+    }
+    if (auto s = writer->write_depth(millimetres ? mm : raw, t, ts); !s) return std::move(s).error();
     if (record_format || spec.accel) {
       if (auto s = writer->write_accel(accel, t + 0.001, ts); !s) return std::move(s).error();
     }

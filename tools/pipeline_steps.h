@@ -40,6 +40,10 @@ struct SimulationSpec {
   bool accel = false;                // facemorph format: also the accelerometer dumps
   int rgb_every = 6;                 // fakenect-record: an RGB frame every N depth frames (5 Hz)
   std::string groundtruth_dir;       // default: DIR/groundtruth (facemorph format), none (fakenect-record)
+  // "raw11": the simulated Kinect's 11-bit disparity as libfreenect gives it. "mm": the same
+  // frames in millimetres as OpenNI2 gives them (round(z * 1000), 0 = no data; sidecar
+  // "depth_format": "mm"; facemorph format only).
+  std::string depth_format = "raw11";
 };
 
 // True when the recording carries clutter (room scene, a hand, empty frames): then the label

@@ -110,7 +110,9 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
   auto visible = read_visible(dir, listed);
   if (!visible) return std::move(visible).error();
   const Intrinsics intr = (*src)->info().intrinsics;
-  recon::FramePyramid pyr(intr, recon::PreprocessParams{});
+  recon::PreprocessParams pre;
+  pre.encoding = (*src)->info().encoding;  // disparity or millimetres, as the recording says
+  recon::FramePyramid pyr(intr, pre);
   pose::HeadTrackerConfig cfg;
   cfg.intrinsics = intr;
   pose::HeadTracker tracker(cfg, model);

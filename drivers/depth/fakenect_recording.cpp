@@ -24,6 +24,9 @@ constexpr std::size_t kMaxFrames = 100000;  // about an hour at 30 Hz
 
 Error rec_error(ErrorCode code, const std::string& what) { return make_error(code, "recording: " + what); }
 
+// The sidecar's "depth_format".
+const char* depth_format_name(DepthEncoding e) { return e == DepthEncoding::kMillimetres ? "mm" : "raw11"; }
+
 std::string header_for(int width, int height) {
   return "P5 " + std::to_string(width) + " " + std::to_string(height) + " 65535\n";
 }
@@ -93,6 +96,15 @@ Result<SensorInfo> read_sidecar(const std::filesystem::path& dir, std::string& t
   if (!K) return std::move(K).error();
   info.intrinsics = *K;
   info.intrinsics_source = "sidecar";
+  if (j.contains("depth_format")) {
+    const nlohmann::json& f = j["depth_format"];
+    const std::string name = f.is_string() ? f.get<std::string>() : f.dump();
+    if (name == "mm") {
+      info.encoding = DepthEncoding::kMillimetres;
+    } else if (name != "raw11") {
+      return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + name.substr(0, 40) + " (known: raw11, mm)");
+    }
+  }
   return info;
 }
 
@@ -124,6 +136,9 @@ FakenectWriter::FakenectWriter(std::filesystem::path dir, RecordingSidecar sidec
     : dir_(std::move(dir)), sidecar_(std::move(sidecar)) {}
 
 Result<FakenectWriter> FakenectWriter::create(const std::filesystem::path& dir, const RecordingSidecar& sidecar) {
+  if (!sidecar.write && sidecar.encoding != DepthEncoding::kKinectDisparity11) {
+    return rec_error(ErrorCode::kInvalidArgument, "a millimetre recording needs its sidecar (fakenect-record's format is 11-bit disparity only)");
+  }
   std::error_code ec;
   if (std::filesystem::exists(dir / "INDEX.txt", ec)) {
     return rec_error(ErrorCode::kInvalidArgument, dir.string() + " already holds a recording (INDEX.txt)");
@@ -137,6 +152,10 @@ Status FakenectWriter::write_depth(std::span<const std::uint16_t> raw, double ti
   const Intrinsics& K = sidecar_.intrinsics;
   if (raw.size() != static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height)) {
     return rec_error(ErrorCode::kInvalidArgument, "frame size does not match the intrinsics");
+  }
+  if (sidecar_.encoding == DepthEncoding::kKinectDisparity11 &&
+      std::any_of(raw.begin(), raw.end(), [](std::uint16_t v) { return v > kKinectNoData; })) {
+    return rec_error(ErrorCode::kInvalidArgument, "a disparity frame holds values beyond 11 bits");
   }
   buffer_ = encode_pgm_frame(raw, K.width, K.height);
   const std::string name = frame_name('d', time_s, timestamp, "pgm");
@@ -183,7 +202,7 @@ Status FakenectWriter::finish() {
   const Intrinsics& K = sidecar_.intrinsics;
   j["sensor"] = sidecar_.sensor;
   j["intrinsics"] = {{"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}, {"width", K.width}, {"height", K.height}};
-  j["depth_format"] = "raw11";
+  j["depth_format"] = depth_format_name(sidecar_.encoding);
   j["frames"] = std::count_if(index_.begin(), index_.end(), [](const std::string& n) { return n[0] == 'd'; });
   if (sidecar_.write) {
     if (auto s = write_file_atomic(dir_ / kSidecarName, j.dump(2) + "\n"); !s) return s;
@@ -330,9 +349,11 @@ bool ReplaySource::decode(const FrameFile& f, std::span<std::uint16_t> raw) {
   const std::string header = header_for(K.width, K.height);
   if (std::memcmp(buffer_.data(), header.data(), header.size()) != 0) return false;
   const auto* bytes = reinterpret_cast<const unsigned char*>(buffer_.data() + header.size());
+  // Millimetres use all 16 bits; a disparity beyond 11 bits is a damaged file.
+  const std::uint16_t max_value = info_.encoding == DepthEncoding::kMillimetres ? 0xffff : kKinectNoData;
   for (std::size_t i = 0; i < n; ++i) {
     const auto v = static_cast<std::uint16_t>(bytes[2 * i] | (bytes[2 * i + 1] << 8));
-    if (v > kKinectNoData) return false;  // not 11-bit disparity: a damaged file
+    if (v > max_value) return false;
     raw[i] = v;
   }
   return true;

@@ -6,7 +6,12 @@
 //   a-<seconds>-<ts>.dump        fakenect-record: a freenect_raw_tilt_state (int16 accelerometer
 //                                x, y, z counts, 819 per g; int8 tilt angle; status)
 //   r-<seconds>-<ts>.ppm         fakenect-record: RGB frames ("P6 640 480 255\n"), not used
-//   facemorph.json               our sidecar (optional): sensor model, intrinsics, ground truth paths
+//   facemorph.json               our sidecar (optional): sensor model, intrinsics, ground truth
+//                                paths, "depth_format": "raw11" (libfreenect's 11-bit disparity,
+//                                2047 = no data; the default without a sidecar) or "mm"
+//                                (millimetres as OpenNI2 gives them, 0 = no data; the same
+//                                "P5 W H 65535" files). Only our reader knows "mm": libfreenect's
+//                                fakenect would replay such a recording as disparity.
 // Our writer writes files atomically, INDEX.txt and the sidecar last, so an interrupted recording
 // has no index and is refused rather than replayed half. fakenect-record writes each index line
 // before its file, so a real recording may list a file that is missing or cut short: the reader
@@ -29,6 +34,7 @@ inline constexpr const char* kSidecarName = "facemorph.json";
 struct RecordingSidecar {
   std::string sensor = "kinect1";
   Intrinsics intrinsics;
+  DepthEncoding encoding = DepthEncoding::kKinectDisparity11;  // "depth_format": raw11 | mm
   std::string sidecar_json_extra = "{}";  // merged into the sidecar object (e.g. ground truth)
   bool write = true;  // false: no facemorph.json, exactly as fakenect-record writes a recording
 };
@@ -44,10 +50,13 @@ std::array<std::int16_t, 3> kinect_accel_counts(const Vec3& gravity_cam);
 
 class FakenectWriter {
  public:
-  // Creates dir (which must not hold a recording already).
+  // Creates dir (which must not hold a recording already). Errors: kInvalidArgument for a
+  // millimetre recording without its sidecar (write false: fakenect-record's format is
+  // disparity only, and a reader would take the millimetres for disparities).
   static Result<FakenectWriter> create(const std::filesystem::path& dir, const RecordingSidecar& sidecar);
 
-  // Writes one depth frame. Pre: raw.size() == width * height, values <= 2047.
+  // Writes one depth frame in the sidecar's encoding. Pre: raw.size() == width * height;
+  // disparity values <= 2047 (kInvalidArgument otherwise; millimetres: any value).
   Status write_depth(std::span<const std::uint16_t> raw, double time_s, std::uint32_t timestamp);
   // As fakenect-record does: one accelerometer dump (a 12-byte freenect_raw_tilt_state:
   // int16 x, y, z counts, int8 tilt angle in half degrees, pad, int32 status 0) ...
@@ -82,7 +91,7 @@ struct ReplayReport {
   int depth_listed = 0, rgb_listed = 0, accel_listed = 0, other_listed = 0;
   // Depth frames left out, and why (a real recording may have any of these).
   int skipped_missing = 0, skipped_truncated = 0, skipped_duplicate = 0, skipped_out_of_order = 0;
-  int skipped_unreadable = 0;  // at read(): cut short, a bad header or values beyond 11 bits
+  int skipped_unreadable = 0;  // at read(): cut short, a bad header or (disparity) values beyond 11 bits
   // Frames the sensor dropped, seen as gaps in the depth time stamps (> 1.5 frame periods).
   int gaps = 0, frames_lost_in_gaps = 0;
   int accel_samples = 0, accel_unreadable = 0;
@@ -96,11 +105,13 @@ struct ReplayReport {
 Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path);
 
 // Replays a recording. open() reads INDEX.txt, the sidecar if there is one (else the Kinect v1
-// defaults of DESIGN.md, report().has_sidecar false: callers say so in one line), the
+// defaults of DESIGN.md, report().has_sidecar false: callers say so in one line) with its
+// depth_format (info().encoding: kKinectDisparity11 for "raw11" or none, kMillimetres for "mm";
+// another value is kUnsupported), the
 // accelerometer dumps (their mean is info().gravity_cam), and keeps the depth frames whose file
 // exists with the exact size, skipping (and counting) missing, truncated, duplicated (same
 // sensor time stamp) and out-of-order ones; nothing usable left is an error. read() checks
-// each frame's header and values and skips (and counts) a bad one. Time stamps are made
+// each frame's header and (disparity: 11-bit) values and skips (and counts) a bad one. Time stamps are made
 // relative to the first kept frame.
 class ReplaySource final : public DepthSource {
  public:

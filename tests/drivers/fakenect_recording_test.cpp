@@ -273,5 +273,57 @@ TEST(FakenectRecording, ADamagedFrameIsSkippedOnRead) {
   EXPECT_EQ((*src2)->report().skipped_unreadable, 1);
 }
 
+// Millimetre recordings ("depth_format": "mm"): the same P5 files with all 16 bits used, read
+// back as kMillimetres without the 11-bit check; the writer refuses what cannot be read back.
+TEST(FakenectRecording, MillimetreRecordingsRoundTrip) {
+  const fs::path dir = fresh_dir("mm");
+  RecordingSidecar sc;
+  sc.encoding = DepthEncoding::kMillimetres;
+  auto w = FakenectWriter::create(dir, sc);
+  ASSERT_TRUE(w.ok()) << w.error().message;
+  std::vector<std::uint16_t> mm(640 * 480);
+  for (std::size_t i = 0; i < mm.size(); ++i) mm[i] = static_cast<std::uint16_t>(i % 7 == 0 ? 0 : 400 + (i * 13) % 60000);
+  ASSERT_TRUE(w->write_depth(mm, 0.0, 0).ok());
+  ASSERT_TRUE(w->write_depth(mm, 1 / 30.0, 100).ok());
+  ASSERT_TRUE(w->finish().ok());
+  auto sidecar = read_file_limited(dir / kSidecarName, 1u << 20);
+  ASSERT_TRUE(sidecar.ok());
+  EXPECT_NE(sidecar->find("\"depth_format\": \"mm\""), std::string::npos) << *sidecar;
+  auto src = ReplaySource::open(dir);
+  ASSERT_TRUE(src.ok()) << src.error().message;
+  EXPECT_EQ((*src)->info().encoding, DepthEncoding::kMillimetres);
+  std::vector<std::uint16_t> raw(640 * 480);
+  for (int k = 0; k < 2; ++k) {
+    auto m = (*src)->read(raw);
+    ASSERT_TRUE(m.ok() && m->has_value());
+    EXPECT_EQ(raw, mm);
+  }
+  EXPECT_EQ((*src)->report().skipped_unreadable, 0);
+  // A disparity recording keeps its encoding (and the 11-bit check).
+  auto disparity = ReplaySource::open(write_recording("raw11", 1));
+  ASSERT_TRUE(disparity.ok());
+  EXPECT_EQ((*disparity)->info().encoding, DepthEncoding::kKinectDisparity11);
+}
+
+TEST(FakenectRecording, MillimetreRecordingsNeedTheirSidecar) {
+  RecordingSidecar sc;
+  sc.encoding = DepthEncoding::kMillimetres;
+  sc.write = false;  // fakenect-record's format: a reader would take millimetres for disparity
+  auto w = FakenectWriter::create(fresh_dir("mm_nosidecar"), sc);
+  ASSERT_FALSE(w.ok());
+  EXPECT_EQ(w.error().code, ErrorCode::kInvalidArgument);
+  // Nor does a disparity recording take values beyond 11 bits.
+  auto d = FakenectWriter::create(fresh_dir("raw11_big"), RecordingSidecar{});
+  ASSERT_TRUE(d.ok());
+  std::vector<std::uint16_t> big(640 * 480, 2048);
+  EXPECT_FALSE(d->write_depth(big, 0.0, 0).ok());
+  // An unknown depth_format is refused by name.
+  const fs::path dir = write_recording("badformat", 1);
+  ASSERT_TRUE(write_file_atomic(dir / kSidecarName,
+                                R"({"sensor":"kinect1","depth_format":"um","intrinsics":{"fx":575.8,"fy":575.8,"cx":320,"cy":240,"width":640,"height":480}})")
+                  .ok());
+  expect_open_error(dir, "depth_format um");
+}
+
 }  // namespace
 }  // namespace fm

@@ -28,3 +28,11 @@ endif()
 add_test(NAME cli.record_scan COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_record_scan_test.sh $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.record_scan PROPERTIES LABELS tools)
 fm_no_qemu(cli.record_scan NO_QEMU "three 50-frame recordings and three full scans; the format's bytes (accelerometer dumps, endianness) are checked under qemu by fm_test_drivers and drivers.fakenect_replay")
+# Millimetre recordings (OpenNI2's encoding) measure as their disparity twins: two 50-frame
+# simulated scans through the pipeline of `facemorph scan`.
+fm_add_test(fm_test_depth_format
+  SOURCES depth_format_test.cpp
+  LIBS fm_tools_lib LABELS tools COST 120)
+target_compile_definitions(fm_test_depth_format PRIVATE
+  FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
+  FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")

@@ -46,6 +46,16 @@ check simulate-bad-turn 2 simulate --out "$work/h3" --frames 4 --turn-speed 0
 check simulate-bad-scene 2 simulate --out "$work/h4" --frames 4 --scene bogus
 check simulate-all-empty 2 simulate --out "$work/h5" --frames 4 --empty-frames 4
 
+# Millimetre frames (as OpenNI2 gives them): the same depth, round(z * 1000), 0 for no data.
+check simulate-mm 0 simulate --out "$work/mm" --frames 2 --subject-seed 4 --sex m --seed 11 --depth-format mm
+grep -q '"depth_format": "mm"' "$work/mm/facemorph.json" && ok "mm: the sidecar says so" || bad "mm: depth_format"
+grep -q '"depth_format": "raw11"' "$work/a/facemorph.json" && ok "raw11: the default" || bad "raw11: depth_format"
+mm_values=$(tail -c +18 "$work/mm/$(sed -n 1p "$work/mm/INDEX.txt")" | od -An -tu2 -v | tr -s ' ' '\n' | sed '/^$/d' | sort -un)
+[ "$(echo "$mm_values" | head -1)" -eq 0 ] && [ "$(echo "$mm_values" | tail -1)" -gt 2047 ] && [ "$(echo "$mm_values" | tail -1)" -lt 4000 ] \
+  && ok "mm: values 0 (no data) and millimetres past 2047" || bad "mm: values $(echo "$mm_values" | head -2 | tr '\n' ' ') .. $(echo "$mm_values" | tail -1)"
+check simulate-mm-record 2 simulate --out "$work/mmr" --frames 2 --depth-format mm --format fakenect-record --groundtruth-out "$work/mmr-gt"
+check simulate-bad-depth-format 2 simulate --out "$work/mmb" --frames 2 --depth-format um
+
 # What fakenect-record writes: no sidecar, a- and r- files interleaved with the d- files, the
 # ground truth outside the recording; and our format with the accelerometer dumps.
 check simulate-record 0 simulate --out "$work/fr" --format fakenect-record --groundtruth-out "$work/fr-gt" --frames 4 \
