@@ -12,17 +12,19 @@ namespace fm::scan {
 
 // Keys: d_eye_mm, morpho_e_mm, morpho_g_mm, annuli_mm2, ab_mm, morpho_e, morpho_g, annuli, ab,
 // morpho_e_curve_mm, morpho_g_curve_mm, ab_points (metres), ab_path_lowest_below_chin_mm,
-// geodesic_method, params, landmarks (snapped, metres) and snap_distance_mm.
+// ab_path_below_chin, ab_lambda {nose, chin}, geodesic_method, params, landmarks (snapped,
+// metres) and snap_distance_mm.
 nlohmann::ordered_json measurements_to_json(const FaceMeasurements& m, const MeasurementParams& p);
 
-// {"rms_mm", "inlier_share", "iterations", "scale", "confidence": {...}, "projection_mm": {...}}
+// {"rms_mm", "inlier_share", "iterations", "scale", "shape_sd", "modes_at_limit", "confidence": {...},
+//  "projection_mm": {...}}
 nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit);
 
 // {"left_eye": [x,y,z], ...} (metres)
 nlohmann::ordered_json landmarks_to_json_object(const FaceLandmarks& lm);
 
 // {"frames_total", "frames_fused", "frames_lost", "frames_without_head", "fit" (if fitted),
-//  "trusted", "reasons"}
+//  "trusted", "reasons", "ab_trusted", "ab_reason" (when AB is not trusted)}
 nlohmann::ordered_json quality_to_json(const FrameSummary& frames, const ScanVerdict& v);
 
 // The whole result of a trusted scan: measurements_to_json + "landmarks_fitted" + "quality";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 #include "algo/core/assert.h"
 #include "algo/mesh/mesh_topology.h"
@@ -228,6 +229,8 @@ ScanVerdict ScanSession::label_and_measure() {
     }
   }
   v.trusted = v.reasons.empty();
+  if (v.measurements) v.ab_reason = ab_doubt(*v.measurements);
+  v.ab_trusted = v.trusted && v.ab_reason.empty();
   return v;
 }
 

@@ -120,6 +120,10 @@ struct ScanVerdict {
   std::optional<FaceMeasurements> measurements; // present iff trusted
   bool trusted = false;
   std::vector<std::string> reasons;            // why not trusted, in the order found
+  // AB apart (issue 14): an AB whose path does not run below the chin is not the paper's AB; the
+  // scan stays trusted for the other three and AB is not (ab_reason says why).
+  bool ab_trusted = false;
+  std::string ab_reason;
   double fit_ms = 0.0, measure_ms = 0.0;
 };
 
@@ -180,6 +184,8 @@ class ScanSession {
   ScanVerdict label_and_measure();
 
   const ScanConfig& config() const noexcept { return cfg_; }
+  // The measurement parameters label_and_measure() uses (e.g. the AB lambdas a command chose).
+  void set_measure_params(const MeasurementParams& p) noexcept { cfg_.measure = p; }
 
  private:
   class Timer;

@@ -61,8 +61,15 @@ fm_add_test(fm_test_store
   LIBS fm_storage SQLite::SQLite3 LABELS storage)
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
-          sim/session_clutter_test.cpp sim/session_allocation_test.cpp
+          sim/session_clutter_test.cpp sim/session_allocation_test.cpp sim/implicit_mesher_test.cpp
+          sim/session_extras_test.cpp
   LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim COST 100)
+# Two 60k-vertex foreign heads (some millions of field evaluations: ~3 s here, minutes under
+# qemu); plain double arithmetic and seeded std::mt19937, nothing that differs on aarch64.
+fm_add_test(fm_test_sim_foreign
+  SOURCES sim/foreign_head_test.cpp
+  LIBS fm_sim fm_algo_mesh LABELS sim
+  NO_QEMU "two 60k-vertex foreign heads take minutes under qemu; the generator is plain double arithmetic")
 if(FM_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
@@ -111,7 +118,7 @@ fm_add_test(fm_test_recon
   LIBS fm_algo_recon fm_sim LABELS algo COST 46)
 
 fm_add_test(fm_test_ssm
-  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/ssm_fixtures.cpp
+  SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/fit_trust_test.cpp algo/ssm/ssm_fixtures.cpp
   LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104)
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
 
@@ -140,6 +147,7 @@ if(FM_BUILD_DAEMON)
       LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150)
     target_compile_definitions(fm_test_daemon_e2e PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
+      FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
       FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
     add_dependencies(fm_test_daemon_e2e facemorphd)
@@ -149,3 +157,18 @@ if(FM_BUILD_DAEMON)
            ${PROJECT_SOURCE_DIR}/systemd $<TARGET_FILE:facemorphd>)
   set_tests_properties(daemon.units PROPERTIES LABELS daemon)
 endif()
+
+# The status LEDs (issue 17 section 4): the table, the controller over time, whole scans on the
+# fake, the configuration keys, and the gpiod backend against the real libgpiod (no chip here).
+fm_add_test(fm_test_leds
+  SOURCES drivers/leds/led_pattern_test.cpp drivers/leds/led_table_test.cpp drivers/leds/led_controller_test.cpp
+          drivers/leds/led_scan_timeline_test.cpp drivers/leds/capture_hint_test.cpp
+          drivers/leds/led_config_test.cpp drivers/leds/gpiod_leds_test.cpp
+  LIBS fm_drv_leds LABELS drivers)
+# The gpiod backend on a gpio-sim chip: root, configfs and the gpio-sim module (the board or a
+# CI VM). Skipped (exit 77) where /sys/kernel/config/gpio-sim is absent, as on the build machines.
+add_executable(fm_test_leds_gpio_sim drivers/leds/gpiod_leds_sim_test.cpp)
+target_link_libraries(fm_test_leds_gpio_sim PRIVATE fm_drv_leds PkgConfig::GPIOD GTest::gtest fm_warnings)
+add_test(NAME fm_test_leds_gpio_sim COMMAND fm_test_leds_gpio_sim --gtest_brief=1)
+set_tests_properties(fm_test_leds_gpio_sim PROPERTIES LABELS "drivers;hw-sim" SKIP_RETURN_CODE 77)
+fm_no_qemu(fm_test_leds_gpio_sim NO_QEMU "a gpio-sim chip is a device of the running kernel, made as root through configfs: run it natively on the board")

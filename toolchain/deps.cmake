@@ -14,6 +14,12 @@ pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 # drivers (DummyDevice, OniFile, PS1080, PSLink) are loaded at run time from OpenNI2/Drivers
 # beside the library (package libopenni2-0 of the target's architecture).
 pkg_check_modules(OPENNI2 REQUIRED IMPORTED_TARGET libopenni2)
+# libgpiod: the status LEDs (drivers/leds/gpiod_leds.cpp). Debian 12 ships 1.6, whose API 2.x
+# replaced entirely (line requests, settings objects): refuse a 2.x rather than fail to compile.
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET "libgpiod>=1.6")
+if(GPIOD_VERSION VERSION_GREATER_EQUAL 2)
+  message(FATAL_ERROR "libgpiod ${GPIOD_VERSION} found: drivers/leds uses the libgpiod 1.6 API (Debian 12's libgpiod-dev)")
+endif()
 if(FM_BUILD_TOOLS OR FM_BUILD_DAEMON)
   find_package(CLI11 2.1 REQUIRED)
 endif()
