@@ -103,8 +103,9 @@ const std::vector<Key>& keys() {
     v.push_back({"sensor",
                  [](DaemonConfig& c, std::string_view key, std::string_view val) -> Status {
                    const bool ok = val == "auto" || val == "freenect" || val.starts_with("freenect:") || val == "openni2" ||
-                                   val.starts_with("openni2:") || (val.starts_with("replay:") && val.size() > 7);
-                   if (!ok) return bad(key, val, "must be replay:DIR, freenect[:SERIAL], openni2[:URI] or auto");
+                                   val.starts_with("openni2:") || (val.starts_with("replay:") && val.size() > 7) ||
+                                   (val.starts_with("oni:") && val.size() > 4);
+                   if (!ok) return bad(key, val, "must be replay:DIR, oni:FILE, freenect[:SERIAL], openni2[:URI] or auto");
                    c.sensor = std::string(val);
                    return {};
                  },

@@ -619,8 +619,14 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
   j["version"] = info_.version;
   j["uptime_s"] = std::chrono::duration<double>(Clock::now() - started_).count();
   const SensorInfo& si = sensor_.info();
+  // What is plugged in (a live sensor's model and serial or URI, a recording's path), else the
+  // format the daemon expects.
+  const DepthSource* live = static_cast<const SensorManager&>(sensor_).live_source();
+  const SensorInfo& seen = live != nullptr ? live->info() : si;
   j["sensor"] = {{"spec", sensor_.spec()},
-                 {"model", si.model},
+                 {"library", sensor_.library()},
+                 {"model", seen.model},
+                 {"serial", seen.source},
                  {"encoding", depth_encoding_name(si.encoding)},
                  {"width", si.intrinsics.width},
                  {"height", si.intrinsics.height},

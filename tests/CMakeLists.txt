@@ -2,6 +2,9 @@
 # Test support: analytic shapes and helpers shared by every suite.
 add_library(fm_test_support support/shapes.cpp)
 target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
+# .oni files written by OpenNI2's Recorder from its DummyDevice (the OpenNI2 and daemon suites).
+add_library(fm_test_oni support/oni_recording.cpp)
+target_link_libraries(fm_test_oni PRIVATE fm_drv_depth PkgConfig::OPENNI2 GTest::gtest fm_warnings)
 
 find_program(BASH bash REQUIRED)
 
@@ -90,7 +93,7 @@ fm_add_test(fm_test_drivers
 # ring, .oni files the suite records with OpenNI2's Recorder and plays through OniFile.
 fm_add_test(fm_test_openni2
   SOURCES drivers/openni2_source_test.cpp
-  LIBS fm_drv_depth PkgConfig::OPENNI2 LABELS drivers)
+  LIBS fm_drv_depth fm_test_oni PkgConfig::OPENNI2 LABELS drivers)
 
 # Replay through libfreenect itself (the C check program uses only libfreenect's API).
 add_executable(fm_fakenect_replay_check drivers/fakenect_replay_check.c)
@@ -144,7 +147,7 @@ if(FM_BUILD_DAEMON)
     string(REPLACE ";" "|" FM_EMULATOR_LIST "${CMAKE_CROSSCOMPILING_EMULATOR}")
     fm_add_test(fm_test_daemon_e2e
       SOURCES daemon/daemon_e2e_test.cpp daemon/daemon_harness.cpp
-      LIBS fm_tools_lib fm_daemon_lib fm_storage LABELS daemon COST 150)
+      LIBS fm_tools_lib fm_daemon_lib fm_storage fm_test_oni LABELS daemon COST 150)
     target_compile_definitions(fm_test_daemon_e2e PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
       FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"

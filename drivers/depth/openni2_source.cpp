@@ -14,6 +14,23 @@
 #include "drivers/depth/live_frame_ring.h"
 
 namespace fm {
+
+Intrinsics openni2_intrinsics_from_fov(int w, int h, double hfov_rad, double vfov_rad) {
+  Intrinsics K;
+  K.width = w;
+  K.height = h;
+  K.fx = w / (2.0 * std::tan(hfov_rad / 2.0));
+  K.fy = h / (2.0 * std::tan(vfov_rad / 2.0));
+  K.cx = (w - 1) / 2.0;  // see the header: pixel centres at integer coordinates
+  K.cy = (h - 1) / 2.0;
+  return K;
+}
+
+Intrinsics openni2_default_intrinsics(int w, int h) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  return openni2_intrinsics_from_fov(w, h, kOpenNi2DefaultHfovDeg * kDeg, kOpenNi2DefaultVfovDeg * kDeg);
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -100,26 +117,13 @@ struct FrameFormat {
   }
 };
 
-Intrinsics intrinsics_from_fov(int w, int h, double hfov, double vfov) {
-  Intrinsics K;
-  K.width = w;
-  K.height = h;
-  K.fx = w / (2.0 * std::tan(hfov / 2.0));
-  K.fy = h / (2.0 * std::tan(vfov / 2.0));
-  K.cx = (w - 1) / 2.0;  // see the header: pixel centres at integer coordinates
-  K.cy = (h - 1) / 2.0;
-  return K;
-}
-
 // The stream's intrinsics and their source ("device" or "defaults").
 void fill_intrinsics(OniStreamHandle s, int w, int h, SensorInfo& info) {
   float hfov = 0, vfov = 0;
   const bool have = get_stream_property(s, ONI_STREAM_PROPERTY_HORIZONTAL_FOV, hfov) &&
                     get_stream_property(s, ONI_STREAM_PROPERTY_VERTICAL_FOV, vfov) && hfov > 0.1f && hfov < 3.0f &&
                     vfov > 0.1f && vfov < 3.0f;
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  info.intrinsics = have ? intrinsics_from_fov(w, h, hfov, vfov)
-                         : intrinsics_from_fov(w, h, kOpenNi2DefaultHfovDeg * kDeg, kOpenNi2DefaultVfovDeg * kDeg);
+  info.intrinsics = have ? openni2_intrinsics_from_fov(w, h, hfov, vfov) : openni2_default_intrinsics(w, h);
   info.intrinsics_source = have ? "device" : "defaults";
 }
 

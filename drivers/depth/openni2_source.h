@@ -63,6 +63,12 @@ inline constexpr double kOpenNi2StallTimeoutS = 2.0;
 // The depth field of view assumed when the device reports none (PS1080 nominal, degrees).
 inline constexpr double kOpenNi2DefaultHfovDeg = 58.0, kOpenNi2DefaultVfovDeg = 45.0;
 
+// The intrinsics of a w x h depth image with these fields of view (radians), as the header
+// says: fx = w / (2 tan(hfov / 2)), cx = (w - 1) / 2. Pure.
+Intrinsics openni2_intrinsics_from_fov(int w, int h, double hfov_rad, double vfov_rad);
+// The same for the nominal kOpenNi2DefaultHfovDeg x kOpenNi2DefaultVfovDeg.
+Intrinsics openni2_default_intrinsics(int w, int h);
+
 struct OpenNi2Config {
   // A live device: "" = the first device OpenNI2 lists; "Dummy" = the DummyDevice driver's test
   // device (320x240); otherwise a URI as list_openni2_devices() gives it (PS1080:

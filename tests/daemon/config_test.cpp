@@ -60,6 +60,9 @@ TEST(Config, ParsesSettingsAndNamesTheBadLine) {
   EXPECT_NE(err("socket_mode = 0999\n"), "ok");
   EXPECT_NE(err("sensor = kinect\n"), "ok");
   EXPECT_NE(err("sensor = replay:\n"), "ok");
+  EXPECT_NE(err("sensor = oni:\n"), "ok");
+  EXPECT_EQ(err("sensor = oni:/tmp/a.oni\n"), "ok");
+  EXPECT_EQ(err("sensor = openni2:Dummy\n"), "ok");
   EXPECT_NE(err("geodesic = fast\n"), "ok");
   EXPECT_NE(err("state_dir =\n"), "ok");
   EXPECT_EQ(err("shape_model =\n"), "ok");  // empty = the default model

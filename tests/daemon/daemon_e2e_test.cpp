@@ -20,11 +20,13 @@
 
 #include "daemon_harness.h"
 #include "drivers/depth/fakenect_recording.h"
+#include "drivers/depth/openni2_source.h"
 #include "scan/model_files.h"
 #include "scan/scan_json.h"
 #include "scan/scan_session.h"
 #include "storage/files/atomic_write.h"
 #include "storage/measurement_store.h"
+#include "tests/support/oni_recording.h"
 
 namespace fm::test {
 namespace {
@@ -503,6 +505,130 @@ TEST(Daemon, AKinectThatGoesAwayEndsTheScanAndComesBack) {
   EXPECT_TRUE(back) << d.log();
   EXPECT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
   EXPECT_TRUE(c.event("scan", T(60)).has_value());
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+// OpenNI2 through the real daemon: .oni playback (sensor=oni:FILE, the OniFile driver) and a
+// live device (sensor=openni2:Dummy, the DummyDevice driver through the frame ring).
+//
+// What cannot be tested here, and why: a scan whose measurements match the replay of the same
+// frames. OpenNI2 2.2 writes .oni files only through openni::Recorder, which records the stream
+// of an opened device, and the only device that opens on these machines is the DummyDevice:
+// its frames are its own fixed pattern (a 320x240 image, 2000 mm along the top row and no data
+// elsewhere) and OpenNI2's API has no way to put other frames into a stream. A .oni of a
+// simulated head would need an .oni writer of our own (the record layout, the node and property
+// records OniFile checks, the frames uncompressed or in the 16z codec); there is none yet. So
+// the .oni tests check what the daemon does with a real OniFile recording: it opens it, says
+// what it is in status, reads every frame of it in a scan (which ends without a head, nothing
+// stored), and refuses a missing or unplayable file at start with one line. The measurements of
+// millimetre depth against disparity are checked in-process (tests/tools/depth_format_test.cpp).
+fs::path dummy_oni(const fs::path& dir, bool playable, int* frames) {
+  const fs::path file = dir / (playable ? "dummy_cropping.oni" : "dummy.oni");
+  (void)record_dummy(file, 8);
+  const OniPatch p = inspect_oni(file, playable);
+  if (frames != nullptr) *frames = p.data_records;
+  return file;
+}
+
+TEST(Daemon, PlaysAnOniRecordingThroughOpenNi2) {
+  TempDir dir;
+  int frames = 0;
+  const fs::path oni = dummy_oni(dir.path(), true, &frames);
+  ASSERT_GE(frames, 6);
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.sensor = "oni:" + oni.string();
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  ASSERT_TRUE(st.value("ok", false)) << st.dump();
+  const json& s = st["sensor"];
+  EXPECT_EQ(s["library"], "OpenNI2 OniFile") << s.dump();
+  EXPECT_EQ(s["model"], "oni") << s.dump();
+  EXPECT_EQ(s["serial"], oni.string()) << s.dump();
+  EXPECT_EQ(s["encoding"], "millimetres") << s.dump();
+  EXPECT_EQ(s["width"], kDummyW);
+  EXPECT_EQ(s["height"], kDummyH);
+  EXPECT_FALSE(s["live"].get<bool>());
+  const long long u = c.call("user.add", {{"name", "Oni"}})["user_id"];
+  (void)c.call("subscribe");
+  for (int scan = 0; scan < 2; ++scan) {  // every scan plays the file from its first frame
+    ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false)) << d.log();
+    auto ev = c.event("scan", T(60));
+    ASSERT_TRUE(ev.has_value()) << d.log();
+    std::fprintf(stderr, "oni scan %d: %s\n", scan, ev->dump().c_str());
+    EXPECT_NE((*ev)["outcome"], "stored") << ev->dump();  // the Dummy's pattern is no head
+    EXPECT_EQ(ev->value("frames_read", -1), frames) << ev->dump();
+    EXPECT_EQ(ev->value("frames_dropped", -1), 0) << ev->dump();
+  }
+  EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u);
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+TEST(Daemon, RefusesAMissingOrUnplayableOniFileWithOneLine) {
+  TempDir dir;
+  const fs::path unplayable = dummy_oni(dir.path(), false, nullptr);
+  for (const auto& [file, says] : {std::pair<fs::path, std::string>{dir.path() / "missing.oni", "missing.oni"},
+                                   std::pair<fs::path, std::string>{unplayable, "no cropping property"}}) {
+    DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+    o.sensor = "oni:" + file.string();
+    Daemon d(o);
+    EXPECT_EQ(d.wait_exit(T(30)), 4) << d.log();  // a resource is missing or unusable
+    const std::string log = d.log();
+    const std::size_t at = log.find("sensor: sensor 'oni:");
+    ASSERT_NE(at, std::string::npos) << log;
+    const std::string line = log.substr(at, log.find('\n', at) - at);
+    EXPECT_NE(line.find(says), std::string::npos) << line;
+  }
+}
+
+TEST(Daemon, ScansFromALiveOpenNi2DeviceThroughTheRing) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.sensor = "openni2:Dummy";
+  o.settings.push_back("head_wait_s=1");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  const json& s = st["sensor"];
+  EXPECT_EQ(s["library"], "OpenNI2") << s.dump();
+  EXPECT_TRUE(s["live"].get<bool>());
+  EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
+  EXPECT_EQ(s["encoding"], "millimetres");
+  EXPECT_EQ(s["width"], kDummyW);
+  EXPECT_FALSE(s["model"].get<std::string>().empty()) << s.dump();
+  const long long u = c.call("user.add", {{"name", "Dee"}})["user_id"];
+  (void)c.call("subscribe");
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false)) << d.log();
+  auto ev = c.event("scan", T(60));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  std::fprintf(stderr, "openni2:Dummy scan: %s\n", ev->dump().c_str());
+  // No head in the Dummy's pattern: the head wait (1 s) ends the scan, nothing stored; frames
+  // came through the ring meanwhile (30 Hz: about 30).
+  EXPECT_NE((*ev)["outcome"], "stored");
+  EXPECT_GE(ev->value("frames_read", 0), 10) << ev->dump();
+  EXPECT_GE(ev->value("frames_dropped", -1), 0) << ev->dump();
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
+  auto devices = list_openni2_devices();
+  ASSERT_TRUE(devices.ok()) << devices.error().message;
+  if (!devices->empty()) GTEST_SKIP() << "a real OpenNI2 device is plugged in";
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.sensor = "openni2";
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  EXPECT_FALSE(st["sensor"]["available"].get<bool>()) << st.dump();
+  EXPECT_NE(st["sensor"].value("last_error", std::string()).find("no device"), std::string::npos) << st.dump();
+  EXPECT_EQ(st["sensor"]["width"], 640);  // assumed until a device is seen
+  EXPECT_EQ(st["sensor"]["encoding"], "millimetres");
+  const long long u = c.call("user.add", {{"name", "Ann"}})["user_id"];
+  EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
   EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
 }
 

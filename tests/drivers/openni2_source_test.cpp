@@ -19,6 +19,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/oni_recording.h"
+
 namespace fm {
 namespace {
 
@@ -26,8 +28,12 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kDummyW = 320, kDummyH = 240;
-constexpr std::uint32_t kDummyPeriodUs = 33000;  // the DummyDevice stamps frame k with k * 33000 us
+using test::kDummyH;
+using test::kDummyPeriodUs;
+using test::kDummyW;
+using test::Original;
+using test::inspect_oni;
+using test::record_dummy;
 
 fs::path temp_path(const std::string& name) {
   return fs::path(::testing::TempDir()) / ("fm_oni_" + name + "_" + std::to_string(::getpid()));
@@ -231,137 +237,6 @@ TEST(OpenNi2Source, BadUrisAndFilesGiveAOneLineError) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// .oni recordings written by OpenNI2's Recorder from the Dummy stream.
-
-struct Original {
-  std::uint64_t timestamp;
-  std::vector<std::uint16_t> samples;
-};
-
-// Every Dummy frame the C++ API's listener sees, as the stream gave it.
-class Capture : public openni::VideoStream::NewFrameListener {
- public:
-  void onNewFrame(openni::VideoStream& stream) override {
-    openni::VideoFrameRef f;
-    if (stream.readFrame(&f) != openni::STATUS_OK || !f.isValid()) return;
-    const auto* p = static_cast<const std::uint16_t*>(f.getData());
-    std::lock_guard lock(mu_);
-    frames_.push_back({f.getTimestamp(), std::vector<std::uint16_t>(p, p + kDummyW * kDummyH)});
-  }
-  std::size_t size() {
-    std::lock_guard lock(mu_);
-    return frames_.size();
-  }
-  std::vector<Original> frames() {
-    std::lock_guard lock(mu_);
-    return frames_;
-  }
-
- private:
-  std::mutex mu_;
-  std::vector<Original> frames_;
-};
-
-void wait_for(Capture& cap, std::size_t n) {
-  const auto end = Clock::now() + std::chrono::seconds(10);
-  while (cap.size() < n && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  ASSERT_GE(cap.size(), n) << "the Dummy stream stalled";
-}
-
-// Records about `frames` Dummy frames into `path` with openni::Recorder (lossless 16z codec).
-std::vector<Original> record_dummy(const fs::path& path, std::size_t frames) {
-  auto lease = OpenNi2Lease::acquire();  // the C++ API below needs OpenNI2 initialised
-  EXPECT_TRUE(lease.ok());
-  openni::Device dev;
-  EXPECT_EQ(dev.open("Dummy"), openni::STATUS_OK) << openni::OpenNI::getExtendedError();
-  openni::VideoStream depth;
-  EXPECT_EQ(depth.create(dev, openni::SENSOR_DEPTH), openni::STATUS_OK);
-  Capture cap;
-  depth.addNewFrameListener(&cap);
-  EXPECT_EQ(depth.start(), openni::STATUS_OK);
-  wait_for(cap, 1);
-  openni::Recorder rec;
-  EXPECT_EQ(rec.create(path.c_str()), openni::STATUS_OK);
-  EXPECT_EQ(rec.attach(depth, false), openni::STATUS_OK);
-  EXPECT_EQ(rec.start(), openni::STATUS_OK);
-  wait_for(cap, cap.size() + frames);
-  rec.stop();
-  rec.destroy();  // writes the seek table and the frame count, closes the file
-  wait_for(cap, cap.size() + 2);
-  depth.removeNewFrameListener(&cap);
-  depth.stop();
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));  // the Dummy's unjoined thread (see openni2_source.cpp)
-  depth.destroy();
-  dev.close();
-  return cap.frames();
-}
-
-// The .oni record layout (OpenNI2's file format, native little-endian, packed): a 24-byte file
-// header, then records of {u32 magic "NIR\0", u32 type, u32 node, u32 fields size (header
-// included), u32 payload size, u64 undo position} + fields + payload, up to an END record.
-// A property record's fields: {u32 n, name with its NUL (n bytes), u32 size, data}.
-constexpr std::uint32_t kRecordMagic = 0x0052494E;
-constexpr std::uint32_t kIntProperty = 0x03, kGeneralProperty = 0x06, kNewData = 0x0A, kEnd = 0x0B;
-constexpr std::size_t kFileHeader = 24, kRecordHeader = 28;
-
-std::uint32_t u32_at(const std::string& b, std::size_t at) {
-  std::uint32_t v = 0;
-  for (int k = 3; k >= 0; --k) v = (v << 8) | static_cast<unsigned char>(b[at + static_cast<std::size_t>(k)]);
-  return v;
-}
-void put_u32(std::string& b, std::uint32_t v) {
-  for (int k = 0; k < 4; ++k) b.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
-}
-
-struct OniPatch {
-  int data_records = 0;
-  bool patched = false;
-};
-
-// Counts the depth frames (NEW_DATA records) and, if `add_cropping`, replaces the recording's
-// "xnIsGenerating" property (an OpenNI 1.x leftover that OniFile ignores) by an "xnCropping"
-// property saying cropping off: the record a PS1080 stream's recording has and a Dummy
-// stream's lacks. Both records are 59 bytes, so no offset in the file (seek table, undo
-// positions) moves.
-OniPatch inspect_oni(const fs::path& path, bool add_cropping) {
-  std::ifstream in(path, std::ios::binary);
-  std::string b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  OniPatch out;
-  std::size_t at = kFileHeader;
-  while (at + kRecordHeader <= b.size()) {
-    EXPECT_EQ(u32_at(b, at), kRecordMagic) << "at " << at;
-    if (u32_at(b, at) != kRecordMagic) break;
-    const std::uint32_t type = u32_at(b, at + 4), node = u32_at(b, at + 8);
-    const std::size_t size = std::size_t{u32_at(b, at + 12)} + u32_at(b, at + 16);
-    if (type == kEnd) break;
-    if (type == kNewData) ++out.data_records;
-    if (add_cropping && type == kIntProperty && b.compare(at + 32, 15, std::string("xnIsGenerating\0", 15)) == 0) {
-      std::string rec;
-      put_u32(rec, kRecordMagic);
-      put_u32(rec, kGeneralProperty);
-      put_u32(rec, node);
-      put_u32(rec, 0);  // fields size, below
-      put_u32(rec, 0);  // no payload
-      rec.append(8, '\0');  // no undo record
-      put_u32(rec, 11);
-      rec.append("xnCropping", 11);  // with its NUL
-      put_u32(rec, 12);              // XnCropping: u32 enabled, u16 x, y, width, height
-      rec.append(12, '\0');
-      std::string fields;
-      put_u32(fields, static_cast<std::uint32_t>(rec.size()));
-      rec.replace(12, 4, fields);
-      EXPECT_EQ(rec.size(), size);
-      if (rec.size() == size) {
-        b.replace(at, size, rec);
-        out.patched = true;
-      }
-    }
-    at += size;
-  }
-  if (out.patched) std::ofstream(path, std::ios::binary | std::ios::trunc) << b;
-  return out;
-}
-
 struct Recording {
   fs::path as_recorded, playable;
   std::vector<Original> originals;
