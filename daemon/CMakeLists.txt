@@ -6,7 +6,7 @@ target_link_libraries(fm_protocol PUBLIC fm_algo_core nlohmann_json::nlohmann_js
 
 add_library(fm_daemon_lib STATIC config.cpp event_loop.cpp log.cpp sd_notify.cpp sensor.cpp service.cpp worker.cpp)
 target_link_libraries(fm_daemon_lib
-  PUBLIC fm_protocol fm_scan fm_storage fm_drv_depth Threads::Threads
+  PUBLIC fm_protocol fm_scan fm_storage fm_drv_depth fm_drv_leds Threads::Threads
   PRIVATE fm_storage_files fm_warnings)
 
 add_executable(facemorphd main.cpp)

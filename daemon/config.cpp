@@ -111,6 +111,11 @@ const std::vector<Key>& keys() {
                  },
                  [](const DaemonConfig& c) { return c.sensor; }});
     v.push_back(text_key("intrinsics", &DaemonConfig::intrinsics));
+    for (const char* name : led_config_keys()) {  // parsed and checked by drivers/leds
+      v.push_back({name,
+                   [](DaemonConfig& c, std::string_view key, std::string_view val) { return apply_led_setting(c.leds, key, val); },
+                   [name](const DaemonConfig& c) { return led_config_value(c.leds, name); }});
+    }
     v.push_back(text_key("state_dir", &DaemonConfig::state_dir, false));
     v.push_back(text_key("socket", &DaemonConfig::socket, false));
     v.push_back({"socket_mode",

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+
+#include "drivers/leds/led_config.h"
 #include <string_view>
 #include <vector>
 
@@ -40,6 +42,7 @@ struct DaemonConfig {
   double lambda_nose = 0.0;                            // AB; 0 = the measurement's default
   double lambda_chin = 0.0;
   std::string log_level = "info";                      // error | warning | notice | info | debug
+  LedConfig leds;                                      // leds, led_chip, led_lines (drivers/leds/led_config.h)
   std::string profile_json;                            // "" = none; else written at exit (memory, latencies)
 };
 

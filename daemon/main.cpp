@@ -216,7 +216,13 @@ int run(const DaemonConfig& cfg) {
     worker.start();
 
     auto loop = must(EventLoop::create(), kExitInternal, "event loop");
-    Service service(cfg, id, info, loop, std::move(worker_store), std::move(sensor), worker, ring, wake, notifier, listen_fd);
+    // The LEDs; a backend that cannot start (no such chip, line busy, no permission) leaves
+    // the daemon running without them, degraded (said in the log and in status).
+    OpenedLeds leds = open_status_leds(cfg.leds, [](std::string_view line) {
+      log(LogLevel::kInfo, "%.*s", static_cast<int>(line.size()), line.data());
+    });
+    Service service(cfg, id, info, loop, std::move(worker_store), std::move(sensor), std::move(leds), worker, ring, wake,
+                    notifier, listen_fd);
     must(service.attach(watchdog_usec_from_environment()), kExitInternal, "event loop");
     must(loop.add(signals.fd(), 0x001 /* EPOLLIN */,
                   [&](std::uint32_t) {

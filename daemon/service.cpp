@@ -18,6 +18,11 @@
 namespace fm::daemon {
 namespace {
 
+// The LEDs' clock: CLOCK_MONOTONIC (steady_clock) in ms, the timerfd's clock.
+std::int64_t led_clock_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 using json = nlohmann::json;
 using ojson = nlohmann::ordered_json;
 using proto::Code;
@@ -77,8 +82,8 @@ MemoryUse memory_use() {
 }
 
 Service::Service(const DaemonConfig& cfg, const ServiceIdentity& id, const ServiceInfo& info, EventLoop& loop,
-                 storage::MeasurementStore store, SensorManager sensor, Worker& worker, FrameRing& ring, EventFd& worker_wake,
-                 const Notifier& notifier, int listen_fd)
+                 storage::MeasurementStore store, SensorManager sensor, OpenedLeds leds, Worker& worker, FrameRing& ring,
+                 EventFd& worker_wake, const Notifier& notifier, int listen_fd)
     : cfg_(cfg),
       id_(id),
       info_(info),
@@ -90,6 +95,8 @@ Service::Service(const DaemonConfig& cfg, const ServiceIdentity& id, const Servi
       worker_wake_(worker_wake),
       notifier_(notifier),
       listen_fd_(listen_fd),
+      leds_(std::move(leds)),
+      led_controller_(*leds_.leds),
       started_(Clock::now()) {
   free_slots_.reserve(static_cast<std::size_t>(ring_.slots()));
   for (int i = ring_.slots() - 1; i >= 0; --i) free_slots_.push_back(i);
@@ -103,7 +110,7 @@ Service::~Service() {
 }
 
 Status Service::attach(std::uint64_t watchdog_usec) {
-  for (auto* t : {&housekeeping_, &watchdog_, &frame_timer_, &head_timer_, &sensor_retry_, &sensor_timeout_}) {
+  for (auto* t : {&housekeeping_, &watchdog_, &frame_timer_, &head_timer_, &sensor_retry_, &sensor_timeout_, &led_timer_}) {
     auto made = TimerFd::create();
     if (!made) return std::move(made).error();
     t->emplace(std::move(*made));
@@ -138,6 +145,14 @@ Status Service::attach(std::uint64_t watchdog_usec) {
     watch_sensor();
     if (!sensor_.available()) log(LogLevel::kWarning, "no sensor yet (%s): retrying every 3 s", sensor_.last_error().c_str());
   }
+  if (auto s = loop_.add(led_timer_->fd(), EPOLLIN, [this](std::uint32_t) { on_led_timer(); }); !s) return s;
+  if (leds_.degraded) {
+    log(LogLevel::kWarning, "%s (leds = %s); degraded, running without LEDs", leds_.degraded->message.c_str(),
+        led_backend_name(cfg_.leds.backend));
+  } else {
+    log(LogLevel::kInfo, "leds: %s", leds_.leds->describe().c_str());
+  }
+  show_leds(base_led_state());
   if (watchdog_usec > 0) {
     if (auto s = loop_.add(watchdog_->fd(), EPOLLIN, [this](std::uint32_t) { on_watchdog(); }); !s) return s;
     const auto half_ms = static_cast<std::int64_t>(std::max<std::uint64_t>(watchdog_usec / 2000, 1));
@@ -159,6 +174,8 @@ const char* Service::state_name(State s) noexcept {
 void Service::set_state(State s) {
   if (s == state_) return;
   state_ = s;
+  if (s == State::kWaitingForHead) capture_hint_.reset();
+  show_leds(base_led_state());
   std::string status = "STATUS=";
   if (s == State::kIdle) {
     status += "idle, " + std::to_string(scans_finished_) + " scans since start";
@@ -453,6 +470,7 @@ void Service::on_sensor_retry() {
   if (sensor_.try_open()) {
     log(LogLevel::kNotice, "the sensor is back");
     watch_sensor();
+    show_leds(base_led_state());
   }
 }
 
@@ -467,6 +485,7 @@ void Service::sensor_lost(const std::string& why) {
     set_state(State::kProcessing);
   }
   sensor_.lost(why);
+  show_leds(base_led_state());
 }
 
 // A live sensor's frames: while a scan captures, into free ring slots for the worker (none free:
@@ -495,6 +514,42 @@ void Service::on_sensor() {
   }
 }
 
+LedState Service::base_led_state() const noexcept {
+  switch (state_) {
+    case State::kIdle: return sensor_.available() ? LedState::kIdle : LedState::kSensorMissing;
+    case State::kWaitingForHead: return LedState::kWaitingForFace;
+    case State::kCapturing: return capture_hint_.shown();
+    case State::kProcessing: return LedState::kProcessing;
+  }
+  return LedState::kError;
+}
+
+void Service::show_leds(LedState s) {
+  if (!led_timer_) return;  // before attach()
+  const std::int64_t now = led_clock_ms();
+  after_led_update(led_controller_.show(s, now), now);
+}
+
+void Service::on_led_timer() {
+  if (led_timer_->consume() == 0) return;
+  const std::int64_t now = led_clock_ms();
+  after_led_update(led_controller_.tick(now), now);
+}
+
+void Service::after_led_update(const Result<LedTick>& t, std::int64_t now_ms) {
+  if (!t) {
+    log(LogLevel::kWarning, "leds: %s; degraded, running without LEDs", t.error().message.c_str());
+    leds_.degraded = t.error();
+    (void)led_timer_->disarm();
+    return;
+  }
+  if (t->next_ms) {
+    (void)led_timer_->arm(std::max<std::int64_t>(1, *t->next_ms - now_ms), 0);
+  } else {
+    (void)led_timer_->disarm();
+  }
+}
+
 void Service::on_worker() {
   (void)worker_wake_.consume();
   WorkerEvent e;
@@ -510,6 +565,12 @@ void Service::on_worker() {
         if (e.fused && state_ == State::kWaitingForHead) {
           (void)head_timer_->disarm();
           set_state(State::kCapturing);
+        }
+        if (e.processed && state_ == State::kCapturing) {
+          CaptureView view;
+          if (e.pose_valid) view.head_distance_m = e.head_distance_m;
+          (void)capture_hint_.update(view, led_clock_ms());
+          show_leds(base_led_state());
         }
         if (!sensor_.is_live() && cfg_.replay_rate_hz <= 0 && (state_ == State::kWaitingForHead || state_ == State::kCapturing)) feed_frames(1);
         break;
@@ -552,6 +613,14 @@ void Service::on_worker() {
         // their slots.
         const std::optional<std::uint32_t> who = owner;
         scan_.reset();
+        switch (e.outcome) {  // over the base state for its hold time
+          case storage::ScanOutcome::kStored: show_leds(LedState::kDone); break;
+          case storage::ScanOutcome::kRefused:
+          case storage::ScanOutcome::kTimeout: show_leds(LedState::kNotTrusted); break;  // no face, or not trusted: scan again
+          case storage::ScanOutcome::kFailed: show_leds(LedState::kError); break;
+          case storage::ScanOutcome::kCancelled:
+          case storage::ScanOutcome::kSensorLost: break;  // idle, or sensor_missing: the base state says it
+        }
         set_state(State::kIdle);
         broadcast_event("scan", body, who);
         break;
@@ -648,6 +717,9 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
     if (c.role == Role::kAdmin || c.uid == scan_->owner_uid) s["user_id"] = scan_->job.user.value;
     j["scan"] = s;
   }
+  j["leds"] = {{"backend", leds_.leds->describe()},
+               {"state", led_controller_.shown() ? led_state_name(*led_controller_.shown()) : "none"}};
+  if (leds_.degraded) j["leds"]["degraded"] = leds_.degraded->message;
   j["scans_finished"] = scans_finished_;
   j["frames_dropped_total"] = frames_dropped_total_;
   j["memory"] = {{"vm_rss_kib", mem.rss_kib}, {"vm_hwm_kib", mem.hwm_kib}};

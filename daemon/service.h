@@ -28,6 +28,9 @@
 #include "daemon/sd_notify.h"
 #include "daemon/sensor.h"
 #include "daemon/worker.h"
+#include "drivers/leds/capture_hint.h"
+#include "drivers/leds/led_config.h"
+#include "drivers/leds/led_controller.h"
 #include "storage/measurement_store.h"
 
 namespace fm::daemon {
@@ -50,7 +53,7 @@ class Service {
  public:
   // `listen_fd`: a bound, listening Unix stream socket (owned from here on).
   Service(const DaemonConfig& cfg, const ServiceIdentity& id, const ServiceInfo& info, EventLoop& loop,
-          storage::MeasurementStore store, SensorManager sensor, Worker& worker, FrameRing& ring, EventFd& worker_wake,
+          storage::MeasurementStore store, SensorManager sensor, OpenedLeds leds, Worker& worker, FrameRing& ring, EventFd& worker_wake,
           const Notifier& notifier, int listen_fd);
   ~Service();
   Service(const Service&) = delete;
@@ -103,6 +106,13 @@ class Service {
   void sensor_lost(const std::string& why);
   void watch_sensor();
   void on_worker();
+  // The LEDs: the state the daemon is in (base) or a scan's outcome, shown through the
+  // controller; its blinking runs on led_timer_ (one-shot, re-armed for the time the
+  // controller asks). A write that fails puts the LEDs in the degraded mode (logged once).
+  LedState base_led_state() const noexcept;
+  void show_leds(LedState s);
+  void on_led_timer();
+  void after_led_update(const Result<LedTick>& t, std::int64_t now_ms);
   void feed_frames(int max_frames);
   void end_scan_source();
   void broadcast_event(std::string_view event, const nlohmann::ordered_json& body, std::optional<std::uint32_t> owner_uid);
@@ -138,6 +148,10 @@ class Service {
   std::optional<TimerFd> housekeeping_, watchdog_, frame_timer_, head_timer_;  // made by attach()
   std::optional<TimerFd> sensor_retry_, sensor_timeout_;  // live sensors: re-open; no frame for sensor_timeout_s
   int watched_sensor_fd_ = -1;
+  OpenedLeds leds_;                 // leds_.leds never null (none when degraded)
+  LedController led_controller_;    // over *leds_.leds
+  CaptureHint capture_hint_;        // per scan: the pose stage's distance -> scanning or a hint
+  std::optional<TimerFd> led_timer_;
   std::map<int, Client> clients_;
   std::vector<int> free_slots_;
   State state_ = State::kIdle;

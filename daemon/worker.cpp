@@ -145,6 +145,8 @@ void Worker::on_frame(const Command& c) {
     e.processed = r.index >= 0;
     e.head_found = r.head_found;
     e.fused = r.fused;
+    e.pose_valid = r.pose_valid;
+    if (r.pose_valid) e.head_distance_m = static_cast<double>(r.T_cam_head.translation().norm());
   }
   e.frames_pushed = session_.frames_pushed();
   e.frames_fused = session_.frames_fused();

@@ -61,6 +61,10 @@ struct WorkerEvent {
   int slot = -1;
   bool processed = false;         // false: arrived after the capture was complete
   bool head_found = false, fused = false;
+  // The pose stage's view of this frame (the LEDs' hints): the head's distance from the
+  // sensor (|T_cam_head translation|, metres), when the pose finder has a head pose.
+  bool pose_valid = false;
+  double head_distance_m = 0.0;
   int frames_pushed = 0, frames_fused = 0, frames_since_first_fused = 0;
   // kScanFinished:
   storage::ScanOutcome outcome = storage::ScanOutcome::kFailed;

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -21,12 +22,15 @@
 #include "daemon_harness.h"
 #include "drivers/depth/fakenect_recording.h"
 #include "drivers/depth/openni2_source.h"
+#include "drivers/leds/led_table.h"
 #include "scan/model_files.h"
 #include "scan/scan_json.h"
 #include "scan/scan_session.h"
 #include "storage/files/atomic_write.h"
 #include "storage/measurement_store.h"
 #include "tests/support/oni_recording.h"
+#include "tools/head_options.h"
+#include "tools/pipeline_steps.h"
 
 namespace fm::test {
 namespace {
@@ -619,6 +623,7 @@ TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
   TempDir dir;
   DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
   o.sensor = "openni2";
+  o.settings.push_back("leds=log");
   Daemon d(o);
   ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
   Client c(o.socket);
@@ -627,8 +632,157 @@ TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
   EXPECT_NE(st["sensor"].value("last_error", std::string()).find("no device"), std::string::npos) << st.dump();
   EXPECT_EQ(st["sensor"]["width"], 640);  // assumed until a device is seen
   EXPECT_EQ(st["sensor"]["encoding"], "millimetres");
+  EXPECT_EQ(st["leds"]["state"], "sensor_missing") << st.dump();
   const long long u = c.call("user.add", {{"name", "Ann"}})["user_id"];
   EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+// The status LEDs through the real daemon. The log backend (leds=log) writes one line per state
+// shown, "leds: NAME (meaning)", into the daemon's log: the state sequence a person would see,
+// read back here. The blinking itself (which LED is lit when) is the pure controller's, tested
+// on the fake in tests/drivers/leds; the daemon's part is to show the right state at the right
+// time and to run the controller's timer, which is what ends an outcome's hold: the idle after
+// done below appears only through the LED timerfd.
+std::vector<std::string> led_states(const std::string& log) {
+  std::vector<std::string> out;
+  for (std::size_t at = log.find("leds: "); at != std::string::npos; at = log.find("leds: ", at + 1)) {
+    const std::size_t start = at + 6, end = log.find(" (", start);
+    if (end == std::string::npos || end - start > 32) continue;
+    const std::string name = log.substr(start, end - start);
+    if (parse_led_state(name)) out.push_back(name);
+  }
+  return out;
+}
+
+bool wait_for_log(const Daemon& d, const std::function<bool(const std::string&)>& done, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (done(d.log())) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return done(d.log());
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
+}
+
+TEST(Daemon, TheLedsShowEveryStateOfAWholeReplayedScan) {
+  TempDir dir;
+  // The folder of recordings: 1-person (a scan stored), then 2-nobody (no face: scan again).
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().root));
+  o.settings.push_back("leds=log");
+  o.settings.push_back("head_wait_s=1");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Lux"}})["user_id"];
+  (void)c.call("subscribe");
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  auto first = c.event("scan", T(120));
+  ASSERT_TRUE(first.has_value()) << d.log();
+  ASSERT_EQ((*first)["outcome"], "stored") << first->dump();
+  // done holds for its time, then idle again (through the LED timer).
+  const double done_hold_s = led_look(LedState::kDone).hold_ms / 1000.0;
+  ASSERT_TRUE(wait_for_log(d, [](const std::string& l) { auto s = led_states(l); return !s.empty() && s.back() == "idle" && s.size() > 2; },
+                           T(done_hold_s + 5)))
+      << d.log();
+  const std::vector<std::string> scan1 = led_states(d.log());
+  std::fprintf(stderr, "LED states, a stored scan: %s\n", joined(scan1).c_str());
+  // idle, waiting_for_face, scanning (with any hints the pose stage gave), processing, done, idle.
+  ASSERT_GE(scan1.size(), 6u) << joined(scan1);
+  EXPECT_EQ(scan1[0], "idle");
+  EXPECT_EQ(scan1[1], "waiting_for_face");
+  EXPECT_EQ(scan1[2], "scanning");
+  const std::size_t n = scan1.size();
+  EXPECT_EQ(scan1[n - 3], "processing");
+  EXPECT_EQ(scan1[n - 2], "done");
+  EXPECT_EQ(scan1[n - 1], "idle");
+  for (std::size_t i = 3; i + 3 < n; ++i) {
+    const std::string& h = scan1[i];
+    EXPECT_TRUE(h == "scanning" || h == "hold_still" || h == "too_far" || h == "too_close" || h == "face_not_in_view")
+        << i << ": " << h << " in " << joined(scan1);
+  }
+  // The head at 0.8 m turning in view: no distance hint (0.6-1.0 m).
+  for (const auto& h : scan1) EXPECT_TRUE(h != "too_far" && h != "too_close") << joined(scan1);
+
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  auto second = c.event("scan", T(60));
+  ASSERT_TRUE(second.has_value()) << d.log();
+  EXPECT_NE((*second)["outcome"], "stored") << second->dump();
+  const double nt_hold_s = led_look(LedState::kNotTrusted).hold_ms / 1000.0;
+  ASSERT_TRUE(wait_for_log(d, [&](const std::string& l) { return led_states(l).size() >= n + 4; }, T(nt_hold_s + 5))) << d.log();
+  const std::vector<std::string> all = led_states(d.log());
+  const std::vector<std::string> scan2(all.begin() + static_cast<std::ptrdiff_t>(n), all.end());
+  std::fprintf(stderr, "LED states, nobody in view: %s\n", joined(scan2).c_str());
+  EXPECT_EQ(joined(scan2), "waiting_for_face processing not_trusted idle");
+  const json st = c.call("status");
+  EXPECT_EQ(st["leds"]["backend"], "log") << st.dump();
+  EXPECT_EQ(st["leds"]["state"], "idle") << st.dump();
+  EXPECT_FALSE(st["leds"].contains("degraded"));
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+// The pose stage's hints: the same head turning at 1.15 m, beyond the far limit (1.0 m, plus
+// the 3 cm hysteresis), shows too_far once it held for the hint's settle time.
+TEST(Daemon, TheLedsSayTooFarForAHeadBeyondTheFarLimit) {
+  TempDir dir;
+  tools::HeadChoice c;
+  c.subject_seed = 4;
+  c.sex = "f";
+  c.fat = 0.5;
+  auto head = tools::load_head(c);
+  ASSERT_TRUE(head.ok());
+  tools::SimulationSpec spec;
+  spec.acq.frames = 50;
+  spec.acq.seed = 3;
+  spec.acq.distance_m = 1.15;
+  const fs::path far = dir.path() / "far";
+  ASSERT_TRUE(tools::write_simulated_recording(*head, spec, far).ok());
+  DaemonOptions o = with_models(test_daemon(dir.path(), far));
+  o.settings.push_back("leds=log");
+  o.settings.push_back("head_wait_s=2");
+  const json ev = scan_once(o, "Far");
+  const std::vector<std::string> states = led_states(ev.value("daemon_log", std::string()));
+  std::fprintf(stderr, "LED states, a head at 1.15 m: %s (outcome %s)\n", joined(states).c_str(),
+               ev.value("outcome", std::string("?")).c_str());
+  ASSERT_GE(states.size(), 3u) << ev.dump();
+  EXPECT_EQ(states[1], "waiting_for_face");
+  const auto scanning = std::find(states.begin(), states.end(), "scanning");
+  ASSERT_NE(scanning, states.end()) << joined(states) << ": no frame fused at 1.15 m";
+  EXPECT_NE(std::find(scanning, states.end(), "too_far"), states.end()) << joined(states);
+  EXPECT_EQ(std::find(states.begin(), states.end(), "too_close"), states.end()) << joined(states);
+}
+
+// No GPIO chip on these machines (nor gpio-sim): gpiod on a chip that does not exist is the
+// degraded mode, the daemon running on without LEDs and saying so.
+TEST(Daemon, GpiodOnAChipThatDoesNotExistRunsOnWithoutLeds) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.settings.push_back("leds=gpiod");
+  o.settings.push_back("led_chip=gpiochip97");
+  o.settings.push_back("head_wait_s=1");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  ASSERT_TRUE(st.value("ok", false)) << st.dump();
+  EXPECT_EQ(st["leds"]["backend"], "none") << st.dump();
+  const std::string why = st["leds"].value("degraded", std::string());
+  EXPECT_NE(why.find("gpiochip97"), std::string::npos) << st.dump();
+  EXPECT_EQ(why.find('\n'), std::string::npos);
+  const std::string log = d.log();
+  const std::size_t at = log.find("gpiochip97");
+  ASSERT_NE(at, std::string::npos) << log;
+  const std::string line = log.substr(at, log.find('\n', at) - at);
+  EXPECT_NE(line.find("(leds = gpiod); degraded, running without LEDs"), std::string::npos) << line;
+  const long long u = c.call("user.add", {{"name", "Gil"}})["user_id"];
+  (void)c.call("subscribe");
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));  // it scans on
+  EXPECT_TRUE(c.event("scan", T(60)).has_value()) << d.log();
   EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
 }
 
