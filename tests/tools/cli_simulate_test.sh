@@ -51,8 +51,14 @@ check simulate-mm 0 simulate --out "$work/mm" --frames 2 --subject-seed 4 --sex 
 grep -q '"depth_format": "mm"' "$work/mm/facemorph.json" && ok "mm: the sidecar says so" || bad "mm: depth_format"
 grep -q '"depth_format": "raw11"' "$work/a/facemorph.json" && ok "raw11: the default" || bad "raw11: depth_format"
 mm_values=$(tail -c +18 "$work/mm/$(sed -n 1p "$work/mm/INDEX.txt")" | od -An -tu2 -v | tr -s ' ' '\n' | sed '/^$/d' | sort -un)
-[ "$(echo "$mm_values" | head -1)" -eq 0 ] && [ "$(echo "$mm_values" | tail -1)" -gt 2047 ] && [ "$(echo "$mm_values" | tail -1)" -lt 4000 ] \
-  && ok "mm: values 0 (no data) and millimetres past 2047" || bad "mm: values $(echo "$mm_values" | head -2 | tr '\n' ' ') .. $(echo "$mm_values" | tail -1)"
+# The scene: the nose tip at 0.8 m, the wall 0.75 m behind it (1.55 m on the axis, farther
+# towards the corners). In millimetres the face starts near 800 and the wall is >= 1550; as
+# 11-bit disparities the same depths would be 677 and 875 (kinect_metres_to_raw), so a maximum
+# of 1500 or more can only be millimetres, and below 4000 (no sample beyond the wall's corners).
+mm_min=$(echo "$mm_values" | sed -n 2p)
+mm_max=$(echo "$mm_values" | tail -1)
+[ "$(echo "$mm_values" | head -1)" -eq 0 ] && [ "$mm_min" -ge 750 ] && [ "$mm_min" -le 850 ] && [ "$mm_max" -ge 1500 ] && [ "$mm_max" -lt 4000 ] \
+  && ok "mm: values 0 (no data), the face from $mm_min mm, the wall to $mm_max mm" || bad "mm: values 0? $(echo "$mm_values" | head -1), $mm_min .. $mm_max"
 check simulate-mm-record 2 simulate --out "$work/mmr" --frames 2 --depth-format mm --format fakenect-record --groundtruth-out "$work/mmr-gt"
 check simulate-bad-depth-format 2 simulate --out "$work/mmb" --frames 2 --depth-format um
 
