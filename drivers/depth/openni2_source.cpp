@@ -127,6 +127,14 @@ void fill_intrinsics(OniStreamHandle s, int w, int h, SensorInfo& info) {
   info.intrinsics_source = have ? "device" : "defaults";
 }
 
+// The threads of this process now (/proc/self/task; 0 if unreadable).
+std::size_t process_thread_count() {
+  std::error_code ec;
+  std::size_t n = 0;
+  for (auto it = fs::directory_iterator("/proc/self/task", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) ++n;
+  return n;
+}
+
 // Mirroring off; true if the frames must still be un-mirrored by us.
 bool switch_off_mirroring(OniStreamHandle s, bool can_set) {
   const OniBool off = FALSE;
@@ -308,12 +316,20 @@ LiveSource::~LiveSource() {
     // run forever; destroyed (or the driver unloaded) while it sleeps between frames, it wakes
     // in freed memory (a crash at OpenNI2's shutdown, seen here). So: let it deliver one frame,
     // stop it, and give it two frame periods to leave its loop before the stream goes.
+    // A fixed wait (80 ms, two frame periods) was not enough under load: wait until the
+    // process has one thread fewer than before the stop (that thread), bounded.
     if (dummy_ && streaming_) {
       const auto deadline = Clock::now() + std::chrono::milliseconds(1000);
       while (frames_seen_.load() == 0 && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
+    const std::size_t threads_before_stop = dummy_ && streaming_ ? process_thread_count() : 0;
     oniStreamStop(stream_.get());
-    if (dummy_ && streaming_) std::this_thread::sleep_for(std::chrono::milliseconds(80));
+    if (dummy_ && streaming_) {
+      const auto deadline = Clock::now() + std::chrono::milliseconds(2000);
+      while (process_thread_count() >= threads_before_stop && Clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    }
     stream_.reset();  // joins OpenNI2's frame thread: no callback after this
   }
   device_.reset();
@@ -406,6 +422,7 @@ class OniFileSource final : public DepthSource {
   int last_index_ = 0;
   std::uint64_t first_timestamp_ = 0;
   std::uint64_t skipped_ = 0;
+  std::size_t threads_before_open_ = 0;  // the process's, before oniDeviceOpen (see the destructor)
 };
 
 Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cfg) {
@@ -418,6 +435,7 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
   std::unique_ptr<OniFileSource> src(new OniFileSource(std::move(*lease)));
   const std::string what = "recording " + path.string();
   OniDeviceHandle dev = nullptr;
+  src->threads_before_open_ = process_thread_count();
   if (oniDeviceOpen(path.c_str(), &dev) != ONI_STATUS_OK || dev == nullptr) {
     if (dev != nullptr) oniDeviceClose(dev);
     return oni_fail(ErrorCode::kUnsupported, what + " is not an .oni file OpenNI2 can play (" + oni_error() + ")");
@@ -471,7 +489,16 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
 OniFileSource::~OniFileSource() {
   if (device_cb_ != nullptr) oniUnregisterDeviceCallbacks(device_cb_);
   stream_.reset();
-  device_.reset();  // joins the player's thread
+  device_.reset();  // stops the player's thread
+  // OniFile 2.2 stops its player thread with a bounded wait and then pthread_cancel, without
+  // joining: a thread still asleep in its pacing is cancelled asynchronously and unwinds
+  // afterwards. If the last lease shuts OpenNI2 down (dlclose of OniFile) before it has, it
+  // unwinds through unloaded code: a crash at shutdown, seen under load. So wait, bounded,
+  // until the process has no more threads than before the device was opened.
+  const auto deadline = Clock::now() + std::chrono::milliseconds(2000);
+  while (threads_before_open_ > 0 && process_thread_count() > threads_before_open_ && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
 void ONI_CALLBACK_TYPE OniFileSource::on_state_changed(const OniDeviceInfo* info, OniDeviceState state, void* cookie) {

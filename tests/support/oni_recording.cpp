@@ -67,6 +67,25 @@ void put_u32(std::string& b, std::uint32_t v) {
   for (int k = 0; k < 4; ++k) b.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
 }
 
+// The threads of this process now (/proc/self/task).
+std::size_t thread_count() {
+  std::error_code ec;
+  std::size_t n = 0;
+  for (auto it = fs::directory_iterator("/proc/self/task", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) ++n;
+  return n;
+}
+
+// The DummyDevice's stream thread (OpenNI2 2.2) is started by start() and never joined: stop()
+// only clears its running flag, and the thread leaves its loop when it next wakes (it sleeps
+// a frame period between frames). Destroyed, or its driver unloaded at OpenNI2's shutdown,
+// while it still sleeps, it wakes in freed code: a crash, seen here under load with a fixed
+// 80 ms wait. So wait until the thread is gone: the process has no more threads than before
+// start() (bounded: 5 s, then go on as before).
+void wait_for_dummy_thread_exit(std::size_t threads_before_start) {
+  const auto end = Clock::now() + std::chrono::seconds(5);
+  while (thread_count() > threads_before_start && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
 }  // namespace
 }  // namespace oni_recording
 
@@ -81,6 +100,7 @@ std::vector<Original> record_dummy(const fs::path& path, std::size_t frames) {
   EXPECT_EQ(depth.create(dev, openni::SENSOR_DEPTH), openni::STATUS_OK);
   Capture cap;
   depth.addNewFrameListener(&cap);
+  const std::size_t threads_before_start = thread_count();
   EXPECT_EQ(depth.start(), openni::STATUS_OK);
   wait_for(cap, 1);
   openni::Recorder rec;
@@ -93,7 +113,7 @@ std::vector<Original> record_dummy(const fs::path& path, std::size_t frames) {
   wait_for(cap, cap.size() + 2);
   depth.removeNewFrameListener(&cap);
   depth.stop();
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));  // the Dummy's unjoined thread (see openni2_source.cpp)
+  wait_for_dummy_thread_exit(threads_before_start);
   depth.destroy();
   dev.close();
   return cap.frames();
