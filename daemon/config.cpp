@@ -103,13 +103,19 @@ const std::vector<Key>& keys() {
     v.push_back({"sensor",
                  [](DaemonConfig& c, std::string_view key, std::string_view val) -> Status {
                    const bool ok = val == "auto" || val == "freenect" || val.starts_with("freenect:") || val == "openni2" ||
-                                   val.starts_with("openni2:") || (val.starts_with("replay:") && val.size() > 7);
-                   if (!ok) return bad(key, val, "must be replay:DIR, freenect[:SERIAL], openni2[:URI] or auto");
+                                   val.starts_with("openni2:") || (val.starts_with("replay:") && val.size() > 7) ||
+                                   (val.starts_with("oni:") && val.size() > 4);
+                   if (!ok) return bad(key, val, "must be replay:DIR, oni:FILE, freenect[:SERIAL], openni2[:URI] or auto");
                    c.sensor = std::string(val);
                    return {};
                  },
                  [](const DaemonConfig& c) { return c.sensor; }});
     v.push_back(text_key("intrinsics", &DaemonConfig::intrinsics));
+    for (const char* name : led_config_keys()) {  // parsed and checked by drivers/leds
+      v.push_back({name,
+                   [](DaemonConfig& c, std::string_view key, std::string_view val) { return apply_led_setting(c.leds, key, val); },
+                   [name](const DaemonConfig& c) { return led_config_value(c.leds, name); }});
+    }
     v.push_back(text_key("state_dir", &DaemonConfig::state_dir, false));
     v.push_back(text_key("socket", &DaemonConfig::socket, false));
     v.push_back({"socket_mode",
