@@ -426,8 +426,9 @@ TEST(Daemon, DefaultSocketIsForItsGroupOnlyAndTheWatchdogIsFed) {
 
 // The Kinect path through libfreenect itself: the daemon with sensor=freenect runs against
 // libfreenect's fakenect build (LD_LIBRARY_PATH=<libdir>/fakenect, FAKENECT_PATH=recording),
-// which replays the recording behind the real API, paced by its time stamps. The 10 Hz copy
-// gives the pipeline 100 ms a frame, so that no frame is dropped on the host.
+// which replays the recording behind the real API, paced by its time stamps. The paced copy
+// (kPacedFrameHz: 100 ms a frame, 333 ms in the sanitizer build) lets the pipeline keep up, so
+// that no frame is dropped on the host.
 DaemonOptions fakenect_daemon(const fs::path& dir, const fs::path& recording, int scan_frames) {
   DaemonOptions o = with_models(test_daemon(dir, recording));
   o.sensor = "freenect";
@@ -456,13 +457,13 @@ TEST(Daemon, ScansThroughLibfreenectLikeTheReplayOfTheSameRecording) {
   fs::create_directories(dir.path() / "a");
   fs::create_directories(dir.path() / "b");
   // 45 frames from the first fused: the capture completes before the 50-frame recording ends.
-  const json live = scan_once(fakenect_daemon(dir.path() / "a", recordings().person_10hz, 45), "Kai");
-  DaemonOptions rep = with_models(test_daemon(dir.path() / "b", recordings().person_10hz));
+  const json live = scan_once(fakenect_daemon(dir.path() / "a", recordings().person_paced, 45), "Kai");
+  DaemonOptions rep = with_models(test_daemon(dir.path() / "b", recordings().person_paced));
   rep.settings.push_back("scan_frames=45");
   const json replay = scan_once(rep, "Kai");
   ASSERT_EQ(replay.value("outcome", std::string()), "stored") << replay.dump();
   const long long dropped = live.value("frames_dropped", -1LL);
-  std::fprintf(stderr, "freenect (fakenect, 10 Hz): %lld frames read, %lld dropped\n", live.value("frames_read", -1LL), dropped);
+  std::fprintf(stderr, "freenect (fakenect, %.0f Hz): %lld frames read, %lld dropped\n", kPacedFrameHz, live.value("frames_read", -1LL), dropped);
   if (!std::string(FM_EMULATOR).empty()) {
     // Under qemu the pipeline is 10-30x slower than the sensor: frames are dropped (counted, as
     // they must be), and what is left may not make a trusted scan.

@@ -103,7 +103,7 @@ const Recordings& recordings() {
     out.person = out.root / "1-person";  // a folder is replayed in name order, one per scan
     out.nobody = out.root / "2-nobody";
     out.nobody_long = dir.path() / "nobody_long";
-    out.person_10hz = dir.path() / "person_10hz";
+    out.person_paced = dir.path() / "person_paced";
     fs::create_directories(out.root);
     tools::HeadChoice c;
     c.subject_seed = 4;
@@ -115,7 +115,7 @@ const Recordings& recordings() {
     spec.acq.frames = 50;  // the whole left-right turn, three times faster than the 150-frame protocol
     spec.acq.seed = 3;
     if (!tools::write_simulated_recording(*head, spec, out.person)) std::abort();
-    retime(out.person, out.person_10hz, 10.0);
+    retime(out.person, out.person_paced, kPacedFrameHz);
     write_nobody(out.nobody, 10);
     write_nobody(out.nobody_long, 45);
     return out;

@@ -35,9 +35,19 @@ class TempDir {
 //   root/1-person  a generated head turning +-40 deg in 50 frames (the protocol, 3x faster)
 //   root/2-nobody  10 frames of a wall and nobody
 //   nobody_long    45 frames of nobody (1.5 s at 30 Hz: for the head-wait timeout)
-//   person_10hz    1-person's frames, time-stamped 100 ms apart (fakenect paces by them)
+//   person_paced   1-person's frames, time-stamped kPacedFrameHz apart (fakenect paces by them)
+// The frame rate of person_paced: slow enough that the pipeline keeps up with libfreenect's
+// fakenect replay without dropping a frame. 10 Hz gives it 100 ms a frame (a host build needs
+// about 20); the sanitizer build runs the pipeline 3-5x slower and drops at 10 Hz (27 of 50
+// measured), so it gets 3 Hz.
+#ifdef FM_SANITIZED
+inline constexpr double kPacedFrameHz = 3.0;
+#else
+inline constexpr double kPacedFrameHz = 10.0;
+#endif
+
 struct Recordings {
-  fs::path root, person, nobody, nobody_long, person_10hz;
+  fs::path root, person, nobody, nobody_long, person_paced;
 };
 const Recordings& recordings();
 
