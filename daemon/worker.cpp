@@ -189,16 +189,7 @@ void Worker::finish_scan(bool end_of_stream) {
   const scan::FrameSummary frames = session_.frame_summary();
   const MeasurementParams& p = session_.config().measure;
   const FaceMeasurements& m = *v.measurements;
-  storage::NewScan s;
-  s.user = job_->user;
-  s.time_ms = job_->time_ms;
-  s.sensor_model = job_->sensor.model;
-  s.sensor_serial = job_->sensor.source;
-  s.software_version = job_->software_version;
-  s.shape_model_sha256 = job_->shape_model_sha256;
-  s.pose_model_sha256 = job_->pose_model_sha256;
-  s.frames_total = frames.total;
-  s.frames_fused = frames.fused;
+  storage::NewScan s = scan_record(frames);
   s.fit_rms_m = v.fit->rms_m;
   s.fit_inlier_share = v.fit->inlier_share;
   s.trusted = true;
@@ -245,8 +236,7 @@ void Worker::stop(StopReason why) {
   record_attempt(outcome_of(why), reason_of(why), 0.0);
 }
 
-void Worker::record_attempt(storage::ScanOutcome outcome, const std::string& reason, double after_ms) {
-  const scan::FrameSummary frames = session_.frame_summary();
+storage::NewScan Worker::scan_record(const scan::FrameSummary& frames) const {
   storage::NewScan s;
   s.user = job_->user;
   s.time_ms = job_->time_ms;
@@ -257,6 +247,12 @@ void Worker::record_attempt(storage::ScanOutcome outcome, const std::string& rea
   s.pose_model_sha256 = job_->pose_model_sha256;
   s.frames_total = frames.total;
   s.frames_fused = frames.fused;
+  return s;
+}
+
+void Worker::record_attempt(storage::ScanOutcome outcome, const std::string& reason, double after_ms) {
+  const scan::FrameSummary frames = session_.frame_summary();
+  storage::NewScan s = scan_record(frames);
   s.trusted = false;
   s.outcome = outcome;
   s.reason = reason;

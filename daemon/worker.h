@@ -121,6 +121,8 @@ class Worker {
   void finish(bool end_of_stream);
   void finish_scan(bool end_of_stream);
   void stop(StopReason why);
+  // What every stored row of this job carries: user, time, sensor, software and model hashes, frames.
+  storage::NewScan scan_record(const scan::FrameSummary& frames) const;
   void record_attempt(storage::ScanOutcome outcome, const std::string& reason, double after_ms);
   bool stopping() const noexcept;
 
