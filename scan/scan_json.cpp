@@ -64,6 +64,11 @@ nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit) {
   }
   j["confidence"] = conf;
   j["projection_mm"] = proj;
+  nlohmann::ordered_json geo;
+  for (std::size_t k = 0; k < 4; ++k) geo[kLandmarkNames[k]] = fit.on_geometry[k];
+  j["on_geometry"] = geo;  // found on the scan's own geometry, not only projected from the model
+  j["eye_dome_mm"] = {{"left_eye", fit.eye_dome_m[0] * 1e3}, {"right_eye", fit.eye_dome_m[1] * 1e3}};
+  j["landmarks"] = landmarks_to_json_object(fit.on_target);
   return j;
 }
 

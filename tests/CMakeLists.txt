@@ -155,8 +155,8 @@ fm_add_test(fm_test_recon
 fm_add_test(fm_test_ssm
   SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/fit_trust_test.cpp algo/ssm/ssm_fixtures.cpp
   LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo COST 104
-  QEMU_SKIP "FitShapeModel.LabelsHeldOutPartialNoisyHeadsInUnknownPose"
-  QEMU_SKIP_WHY "five held-out fits of the arithmetic LabelsARemeshedHeadOfAnotherTopology runs on aarch64")
+  QEMU_SKIP "FitShapeModel.LabelsHeldOutPartialNoisyHeadsInUnknownPose:FitShapeModel.FindsTheEyesOfForeignHeadsOnTheirOwnGeometry"
+  QEMU_SKIP_WHY "five held-out fits of the arithmetic LabelsARemeshedHeadOfAnotherTopology runs on aarch64; four foreign heads of the generator fm_test_sim_foreign checks on the host")
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
 
 fm_add_test(fm_test_pose

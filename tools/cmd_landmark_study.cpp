@@ -36,6 +36,8 @@
 #include "algo/stats/icc.h"
 #include "algo/surface/compare_surfaces.h"
 #include "storage/files/atomic_write.h"
+#include "storage/files/landmarks_json.h"
+#include "storage/files/ply.h"
 #include "tools/commands.h"
 #include "tools/head_options.h"
 #include "scan/model_files.h"
@@ -56,6 +58,7 @@ struct StudyOptions {
   std::vector<std::string> families{"ours", "foreign"};
   std::uint32_t seed_base = 1, foreign_seed_base = 1;
   int frames = 150;
+  bool keep = false;
   MeasurementParams params;
   HeadFinderOptions head;
 };
@@ -198,7 +201,12 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
     // The reconstruction's own share: the true landmarks carried over to the scan by the same
     // rigid alignment (x_scan = R' (x_true - t)), as `demo` does.
     auto back = [&](const Vec3& x) -> Vec3 { return cmp->R_ref_a.transpose() * (x - cmp->t_ref_a); };
-    const Measured mc = measure(scan_m, {back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)}, o.params);
+    const FaceLandmarks truth_in_scan{back(truth.left_eye), back(truth.right_eye), back(truth.nose_tip), back(truth.chin)};
+    const Measured mc = measure(scan_m, truth_in_scan, o.params);
+    if (o.keep) {  // for inspection: the reconstruction and the true landmarks in its frame
+      if (auto s = write_ply(dir / "scan.ply", mesh); !s) return std::move(s).error();
+      if (auto s = write_landmarks_json(dir / "landmarks_true_in_scan.json", truth_in_scan); !s) return std::move(s).error();
+    }
     r.measured_true_lm = mc.ok;
     r.scan_true_lm = mc.value;
     r.ab_lowest_truelm_mm = mc.ab_lowest_mm;
@@ -443,6 +451,8 @@ void add_landmark_study_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--frames", o->frames, "frames per recording")->check(CLI::Range(10, 600))->capture_default_str();
   sub->add_option("--model", o->model, "shape model file");
   sub->add_option("--json-out", o->json_out, "also write the summary here");
+  sub->add_flag("--keep", o->keep, "write each reconstruction (scan.ply) and the true landmarks in its frame "
+                                   "(landmarks_true_in_scan.json) beside its recording in --work");
   sub->add_option("--lambda-nose", o->params.lambda_nose, "AB: nose sphere radius / D_eye")
       ->check(CLI::Range(0.5, 3.0))
       ->capture_default_str();

@@ -290,7 +290,7 @@ class Fitter final : public TargetSurface {
   // The nose tip on the scan's own geometry: the most anterior vertex (along `dir`) off the
   // boundary within `radius` of `centre` (the global maximum there, not a local one: the model's
   // nose may sit on the upper lip of a face outside its span). Unchanged if none qualifies.
-  void nose_extremum(const Vec3& centre, double radius, const Vec3& dir, Vec3& out) const {
+  bool nose_extremum(const Vec3& centre, double radius, const Vec3& dir, Vec3& out) const {
     std::int32_t best = -1;
     double best_v = -1e300;
     for (std::size_t v = 0; v < target_.vertices.size(); ++v) {
@@ -300,8 +300,145 @@ class Fitter final : public TargetSurface {
         best = static_cast<std::int32_t>(v);
       }
     }
-    if (best < 0) return;
+    if (best < 0) return false;
     out = target_.vertices[ix(best)];
+    return true;
+  }
+
+  // The domes of one eye's region (FitParams::refine_eyes): the height field h(u, v) of the
+  // front-most scan surface in the face frame (x, y, z) around `centre`, then every cell within
+  // eye_search_radius_m, beside the nose, that is a local maximum of h over +-1.5 mm (cells
+  // higher by more than the wall step are a lid's edge, not a neighbour) and whose eight rays
+  // each fall within [eye_min_dome_m, eye_max_dome_m] or meet a wall, three at least falling.
+  struct EyeCandidate {
+    Vec3 at = Vec3::Zero();  // the scan point
+    int falls = 0;           // rays that fall (the others meet a lid's edge)
+    double fall = 0.0;       // the least fall of those
+  };
+
+  std::vector<EyeCandidate> eye_domes(const Vec3& centre, const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z) const {
+    const double cell = p_.eye_cell_m, reach = p_.eye_search_radius_m + p_.eye_dome_scale_m + 0.002;
+    const int half = static_cast<int>(std::ceil(reach / cell));
+    const int n = 2 * half + 1;
+    constexpr double kNone = -1e300;
+    std::vector<double> h(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), kNone);
+    auto at = [&](int i, int j) -> double& { return h[static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)]; };
+    for (const Face& t : target_.faces) {
+      std::array<double, 3> u{}, v{}, w{};
+      for (std::size_t c = 0; c < 3; ++c) {
+        const Vec3 d = target_.vertices[ix(t[c])] - centre;
+        u[c] = d.dot(x) / cell + half;
+        v[c] = d.dot(y) / cell + half;
+        w[c] = d.dot(z);
+      }
+      const int i0 = std::max(0, static_cast<int>(std::ceil(std::min({u[0], u[1], u[2]}))));
+      const int i1 = std::min(n - 1, static_cast<int>(std::floor(std::max({u[0], u[1], u[2]}))));
+      const int j0 = std::max(0, static_cast<int>(std::ceil(std::min({v[0], v[1], v[2]}))));
+      const int j1 = std::min(n - 1, static_cast<int>(std::floor(std::max({v[0], v[1], v[2]}))));
+      if (i0 > i1 || j0 > j1) continue;
+      const double area = (u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0]);
+      if (std::abs(area) < 1e-12) continue;
+      for (int j = j0; j <= j1; ++j) {
+        for (int i = i0; i <= i1; ++i) {
+          const double b1 = ((i - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (j - v[0])) / area;
+          const double b2 = ((u[1] - u[0]) * (j - v[0]) - (i - u[0]) * (v[1] - v[0])) / area;
+          const double b0 = 1.0 - b1 - b2;
+          if (b0 < -1e-9 || b1 < -1e-9 || b2 < -1e-9) continue;
+          at(i, j) = std::max(at(i, j), b0 * w[0] + b1 * w[1] + b2 * w[2]);
+        }
+      }
+    }
+    const int d = static_cast<int>(std::lround(p_.eye_dome_scale_m / cell));
+    const int dd = static_cast<int>(std::lround(p_.eye_dome_scale_m / cell / std::numbers::sqrt2));
+    const int peak = static_cast<int>(std::lround(0.0015 / cell));
+    const int search = static_cast<int>(std::floor(p_.eye_search_radius_m / cell));
+    // A step up by more than this is the edge of a lid over a deep-set eye (or of a glasses
+    // frame), not the dome's own surface: it is neither a higher neighbour nor a fall.
+    const double kWall = 0.0015;
+    const std::array<std::array<int, 2>, 8> rays{{{d, 0}, {dd, dd}, {0, d}, {-dd, dd}, {-d, 0}, {-dd, -dd}, {0, -d}, {dd, -dd}}};
+    std::vector<EyeCandidate> out;
+    for (int j = half - search; j <= half + search; ++j) {
+      for (int i = half - search; i <= half + search; ++i) {
+        if ((i - half) * (i - half) + (j - half) * (j - half) > search * search) continue;
+        const double hc = at(i, j);
+        if (hc <= kNone) continue;
+        // An eye lies beside the nose, not on its flank.
+        if (std::abs((centre - nose).dot(x) + (i - half) * cell) < p_.eye_min_lateral_m) continue;
+        // Eight rays of eye_dome_scale_m: each must fall by eye_min_dome_m at its end or meet a
+        // wall first (a lid's edge); at least three must fall; the score is the least fall.
+        double fall = 1e300;
+        int falls = 0;
+        for (const auto& [di, dj] : rays) {
+          // A cell the scan does not cover (a small hole, a gap of the raster) is stepped over;
+          // the ray's fall is taken at its last covered cell in the outer half.
+          double ray = -1.0;
+          for (int k = 1; k <= d; ++k) {
+            const double v = at(i + (di * k + (di * k > 0 ? d / 2 : -d / 2)) / d, j + (dj * k + (dj * k > 0 ? d / 2 : -d / 2)) / d);
+            if (v <= kNone) continue;
+            if (v > hc + kWall) {
+              ray = 1e300;  // a wall
+              break;
+            }
+            if (2 * k >= d) ray = hc - v;
+          }
+          if (ray < p_.eye_min_dome_m) {
+            fall = -1.0;
+            break;
+          }
+          if (ray < 1e300) {
+            fall = std::min(fall, ray);
+            ++falls;
+          }
+        }
+        if (falls < 3) fall = -1.0;
+        bool top = true;
+        for (int q = -peak; q <= peak && top; ++q) {
+          for (int r = -peak; r <= peak && top; ++r) {
+            const double v = at(i + r, j + q);
+            top = v <= hc || v > hc + kWall;
+          }
+        }
+        if (!top || fall < p_.eye_min_dome_m || fall > p_.eye_max_dome_m) continue;
+        const Vec3 q = centre + (i - half) * cell * x + (j - half) * cell * y + hc * z;
+        ClosestPoint cp;
+        if (grid_.closest_point(q, 0.002, cp)) out.push_back({cp.position, falls, fall});
+      }
+    }
+    return out;
+  }
+
+  // The eyes as a pair (FitParams::refine_eyes): of the two sides' domes, the pair with the
+  // most falling rays (whole domes before domes against a lid's edge), then the most
+  // symmetric about the nose tip's mid-sagittal plane (level, and equally far to either side:
+  // a brow or a lid edge on one side has no twin on the other), then the larger least fall.
+  // Returns false (eyes unchanged) if either side has no dome.
+  bool eye_pair(const std::array<Vec3, 2>& start, const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z,
+                std::array<Vec3, 2>& eyes, std::array<double, 2>& fall) const {
+    const auto left = eye_domes(start[0], nose, x, y, z), right = eye_domes(start[1], nose, x, y, z);
+    const EyeCandidate* best_l = nullptr;
+    const EyeCandidate* best_r = nullptr;
+    int best_falls = 0;
+    double best_asym = 0.0, best_fall = 0.0;
+    for (const EyeCandidate& l : left) {
+      for (const EyeCandidate& r : right) {
+        const int falls = l.falls + r.falls;
+        const Vec3 dl = l.at - nose, dr = r.at - nose;
+        const double asym = std::abs(dl.dot(y) - dr.dot(y)) + std::abs(dl.dot(x) + dr.dot(x));
+        const double f = std::min(l.fall, r.fall);
+        const bool better = best_l == nullptr || falls > best_falls ||
+                            (falls == best_falls && (asym < best_asym - 1e-4 || (asym < best_asym + 1e-4 && f > best_fall)));
+        if (!better) continue;
+        best_l = &l;
+        best_r = &r;
+        best_falls = falls;
+        best_asym = asym;
+        best_fall = f;
+      }
+    }
+    if (best_l == nullptr) return false;
+    eyes = {best_l->at, best_r->at};
+    fall = {best_l->fall, best_r->fall};
+    return true;
   }
 
   // The chin on the scan's mid-sagittal profile below the lips: the section of the scan with
@@ -528,12 +665,25 @@ class Fitter final : public TargetSurface {
       const double dp = out.projected[j] ? out.projection_distance_m[j] : p_.landmark_max_projection_m;
       out.confidence[j] = share * std::exp(-0.5 * std::pow(local_rms / 0.002, 2)) * std::exp(-0.5 * std::pow(dp / 0.003, 2));
     }
+    const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX(), y = T_.R * Vec3::UnitY();
+    if (p_.refine_nose_and_chin) out.on_geometry[2] = nose_extremum(start[2], p_.nose_search_radius_m, z, on_target[2]);
+    if (p_.refine_eyes) {  // after the nose tip: the eyes are searched beside it
+      std::array<Vec3, 2> eyes{};
+      if (eye_pair({start[0], start[1]}, on_target[2], x, y, z, eyes, out.eye_dome_m)) {
+        on_target[0] = eyes[0];
+        on_target[1] = eyes[1];
+        out.on_geometry[0] = out.on_geometry[1] = true;
+      }
+    }
     if (p_.refine_nose_and_chin) {
-      const Vec3 z = T_.R * Vec3::UnitZ(), x = T_.R * Vec3::UnitX(), y = T_.R * Vec3::UnitY();
-      nose_extremum(start[2], p_.nose_search_radius_m, z, on_target[2]);
-      if (!chin_on_profile(on_target[2], x, y, z, on_target[3])) {
+      // The profile's plane: through the nose tip, normal to the model's x. (Tried on the 16
+      // true foreign heads: normal to the eyes' line, or through the point between the eyes,
+      // moved the chin by 2-9 mm on asymmetric faces and hooked noses off the midline.)
+      const Vec3 xs = x, ys = y;
+      out.on_geometry[3] = chin_on_profile(on_target[2], xs, ys, z, on_target[3]);
+      if (!out.on_geometry[3]) {
         const Vec3 mid = 0.5 * (start[0] + start[1]);
-        refine(start[3], p_.chin_search_radius_m, z, &x, mid, on_target[3]);
+        refine(start[3], p_.chin_search_radius_m, z, &xs, mid, on_target[3]);
       }
     }
     for (std::size_t j = 0; j < 4; ++j) out.refinement_m[j] = (on_target[j] - start[j]).norm();

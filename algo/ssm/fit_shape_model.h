@@ -11,7 +11,8 @@
 // (W'MW + sigma^2 Lambda^-1) b = W'M e, with b_k clamped to +-max_b_sd sd. Coarse to fine: few
 // points and modes first, then more (FitLevel). The initial pose: s = 1, a small grid of pitch
 // and yaw angles, each placing the model's nose tip on the scan's most anterior point in that
-// direction, refined by a few pose-only iterations; the candidate with the most close pairs wins.
+// direction (or some centimetres above it), refined by a few pose-only iterations; the
+// candidate with the most close pairs wins.
 #pragma once
 
 #include <array>
@@ -54,13 +55,32 @@ struct FitParams {
   // profile (the plane through the nose tip, normal = the model's +x, +-midline_halfwidth_m)
   // from which the profile falls into the neck, i.e. the most anterior point of the chin below
   // the lips; if the profile has none, the most anterior scan point on that plane within
-  // chin_search_radius_m of the fitted chin. Off: plain projection. (The eyes are not refined
-  // this way: on a closed or a deep-set eye the most anterior point of the eye region is a lid,
-  // not the point in front of the eyeball centre; their projection is better.)
+  // chin_search_radius_m of the fitted chin. Off: plain projection. (The eyes are not the most
+  // anterior point of their region -- on a deep-set eye that is a lid --; see refine_eyes.)
   bool refine_nose_and_chin = true;
   double nose_search_radius_m = 0.03;
   double chin_search_radius_m = 0.01;
   double midline_halfwidth_m = 0.0015;
+  // Eyes on the scan's own geometry (issue 14): the landmark is the surface point in front of
+  // the eyeball's centre along the face's forward axis -- the apex of the eyeball (or its
+  // cornea) in an open eye, of the lid that hugs it in a closed one. Either is a dome: a local
+  // maximum of the face's height h = z.p from which eight rays of eye_dome_scale_m fall by at
+  // least eye_min_dome_m (a curvature radius below scale^2 / (2 min_dome), about 23 mm: an
+  // eyeball's 12 mm and a cornea's 8 mm pass, a brow ridge or the nose bridge, flat along one
+  // direction, and a cheekbone, broad, do not) and by at most eye_max_dome_m, or meet the edge
+  // of a lid first (a rise of 1.5 mm: a deep-set eye's apex lies against it); at least three
+  // rays must fall. The search: a height field of the scan (front-most surface, eye_cell_m
+  // cells) within eye_search_radius_m of each registered eye estimate, more than
+  // eye_min_lateral_m from the nose tip's mid-sagittal plane; of the two sides' domes the pair
+  // with the most falling rays, then the most symmetric about that plane. None on either side:
+  // the eyes stay at their projections, not found on the geometry (ShapeFit::on_geometry).
+  bool refine_eyes = true;
+  double eye_search_radius_m = 0.020;
+  double eye_dome_scale_m = 0.004;
+  double eye_min_dome_m = 0.00035;
+  double eye_max_dome_m = 0.0020;   // sharper than a 5 mm radius: a lid's corner or a fold, not an eyeball (12 mm) or cornea (8 mm)
+  double eye_cell_m = 0.0005;
+  double eye_min_lateral_m = 0.018;  // from the mid-sagittal plane through the nose tip (half the least IPD, 26 mm, less the fit's tilt)
   // Non-rigid stage (issue 14): after the statistical fit, the model instance (surface points
   // and landmarks) is registered to the scan by non-rigid ICP (nonrigid_icp.h), which the
   // model's span cannot veto; the landmarks move with their neighbourhood, and projection and
@@ -89,6 +109,10 @@ struct ShapeFit {
   std::array<double, 4> projection_distance_m{};  // on_model to the closest target point
   std::array<bool, 4> projected{};        // false: farther than landmark_max_projection_m
   std::array<double, 4> refinement_m{};   // how far the refinement moved each landmark from its projection start
+  // Whether each landmark was found on the scan's own geometry (eyes: a dome; nose: the
+  // extremum; chin: the profile's pogonion) rather than only projected from the model.
+  std::array<bool, 4> on_geometry{};
+  std::array<double, 2> eye_dome_m{};     // the fall of the eyes' domes at eye_dome_scale_m (0: none)
   // How far the fitted shape lies outside the model's training population: the rms of the mode
   // coefficients in standard deviations, and how many sit at the +-max_b_sd limit (a face
   // outside the model's span drives many modes there; its model landmarks are then guesses).

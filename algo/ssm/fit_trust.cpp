@@ -30,6 +30,10 @@ std::string FitDoubt::text() const {
     case DoubtKind::kLandmarkOffMesh:
       std::snprintf(buf, sizeof buf, "%s is off the mesh", landmark_name(landmark));
       break;
+    case DoubtKind::kAnatomy:
+      std::snprintf(buf, sizeof buf, "the landmarks found on the scan do not form a face: %s %.1f mm (limit %.1f mm)", what,
+                    value * 1e3, limit * 1e3);
+      break;
     case DoubtKind::kLandmarkConfidence:
       std::snprintf(buf, sizeof buf, "%s confidence %.2f < %.2f", landmark_name(landmark), value, limit);
       break;
@@ -37,23 +41,52 @@ std::string FitDoubt::text() const {
   return buf;
 }
 
+namespace {
+
+// The anatomy the four landmarks form (TrustLimits::geometry_overrides_span), in the fitted
+// face frame; one doubt per failed test.
+void anatomy_doubts(const ShapeFit& fit, const TrustLimits& L, std::vector<FitDoubt>& out) {
+  const Eigen::Matrix3d& R = fit.T_target_model.R;
+  const Vec3 x = R.col(0), y = R.col(1);
+  const FaceLandmarks& a = fit.on_target;
+  const Vec3 mid = 0.5 * (a.left_eye + a.right_eye);
+  auto range = [&](const char* what, double v, double lo, double hi) {
+    if (v < lo) out.push_back({DoubtKind::kAnatomy, -1, v, lo, what});
+    else if (v > hi) out.push_back({DoubtKind::kAnatomy, -1, v, hi, what});
+  };
+  range("D_eye", (a.left_eye - a.right_eye).norm(), L.min_d_eye_m, L.max_d_eye_m);
+  range("eye level difference", std::abs(y.dot(a.left_eye - a.right_eye)), 0.0, L.max_eye_level_m);
+  range("left eye beside the nose", x.dot(a.left_eye - a.nose_tip), 0.0, 1.0);
+  range("right eye beside the nose", -x.dot(a.right_eye - a.nose_tip), 0.0, 1.0);
+  range("eyes off the nose's midline", std::abs(x.dot(mid - a.nose_tip)), 0.0, L.max_eye_centring_m);
+  range("eyes above the nose tip", y.dot(mid - a.nose_tip), L.min_eyes_above_nose_m, L.max_eyes_above_nose_m);
+  range("chin below the nose tip", y.dot(a.nose_tip - a.chin), L.min_chin_below_nose_m, L.max_chin_below_nose_m);
+}
+
+}  // namespace
+
 std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits) {
   std::vector<FitDoubt> out;
-  out.reserve(8);  // at most 2 + 2 + 4 doubts (and no false -Wstringop-overflow of g++ 12 on growth)
+  out.reserve(12);  // at most 2 + 7 (or 2) + 4 doubts (and no false -Wstringop-overflow of g++ 12 on growth)
   if (fit.rms_m > limits.max_rms_m) out.push_back({DoubtKind::kResidual, -1, fit.rms_m, limits.max_rms_m});
   if (fit.inlier_share < limits.min_inlier_share) {
     out.push_back({DoubtKind::kInlierShare, -1, fit.inlier_share, limits.min_inlier_share});
   }
-  if (fit.shape_sd > limits.max_shape_sd) out.push_back({DoubtKind::kShapeSd, -1, fit.shape_sd, limits.max_shape_sd});
-  if (fit.modes_at_limit > limits.max_modes_at_limit) {
-    out.push_back({DoubtKind::kModesAtLimit, -1, static_cast<double>(fit.modes_at_limit),
-                   static_cast<double>(limits.max_modes_at_limit)});
+  const bool on_geometry = fit.on_geometry[0] && fit.on_geometry[1] && fit.on_geometry[2] && fit.on_geometry[3];
+  if (limits.geometry_overrides_span && on_geometry) {
+    anatomy_doubts(fit, limits, out);
+  } else {
+    if (fit.shape_sd > limits.max_shape_sd) out.push_back({DoubtKind::kShapeSd, -1, fit.shape_sd, limits.max_shape_sd});
+    if (fit.modes_at_limit > limits.max_modes_at_limit) {
+      out.push_back({DoubtKind::kModesAtLimit, -1, static_cast<double>(fit.modes_at_limit),
+                     static_cast<double>(limits.max_modes_at_limit)});
+    }
   }
   for (std::int32_t j = 0; j < 4; ++j) {
     const auto k = static_cast<std::size_t>(j);
     if (!fit.projected[k]) {
       out.push_back({DoubtKind::kLandmarkOffMesh, j, 0.0, 0.0});
-    } else if (fit.confidence[k] < limits.min_confidence) {
+    } else if (fit.confidence[k] < limits.min_confidence && !(limits.geometry_overrides_span && on_geometry)) {
       out.push_back({DoubtKind::kLandmarkConfidence, j, fit.confidence[k], limits.min_confidence});
     }
   }

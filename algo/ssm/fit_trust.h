@@ -32,6 +32,21 @@ struct TrustLimits {
   // than the prior says (up to 1.5, P = 1e-5), so the limit sits between the measured families.
   std::int32_t max_modes_at_limit = 3;
   double max_shape_sd = 1.7;
+  // The model as a prior, not the answer (issue 14, point 2): when all four landmarks were
+  // found on the scan's own geometry (ShapeFit::on_geometry: the eyes' domes, the nose's
+  // extremum, the chin on the profile), a shape outside the model's span no longer makes them
+  // guesses, and the span doubts give way to a test of the anatomy they form, in the fitted
+  // face frame (x to the subject's left, y up): the eyes 45-85 mm apart (adult inter-pupillary
+  // distances are 52-78 mm), level within 8 mm, either side of the nose tip's mid-sagittal
+  // plane and centred on it within 8 mm, 15-80 mm above the nose tip; the chin 30-120 mm below
+  // it. The landmarks' confidences (how well the model's neighbourhood of each fits) are not
+  // doubts then either: on the 16 true foreign heads they refused 4 faces whose eyes were found
+  // within 1.4 mm. A scan whose eyes are not both domes keeps the span and confidence doubts.
+  bool geometry_overrides_span = true;
+  double min_d_eye_m = 0.045, max_d_eye_m = 0.085;
+  double max_eye_level_m = 0.008, max_eye_centring_m = 0.008;
+  double min_eyes_above_nose_m = 0.015, max_eyes_above_nose_m = 0.080;
+  double min_chin_below_nose_m = 0.030, max_chin_below_nose_m = 0.120;
 };
 
 enum class DoubtKind : std::uint8_t {
@@ -41,12 +56,14 @@ enum class DoubtKind : std::uint8_t {
   kModesAtLimit,    // outside the model's span: modes at +-max_b_sd
   kLandmarkOffMesh,
   kLandmarkConfidence,
+  kAnatomy,         // the landmarks found on the scan do not form a face (value: which test, see text)
 };
 
 struct FitDoubt {
   DoubtKind kind = DoubtKind::kResidual;
   std::int32_t landmark = -1;  // 0..3 (left_eye, right_eye, nose_tip, chin) for landmark doubts
   double value = 0.0, limit = 0.0;
+  const char* what = "";       // kAnatomy: the test that failed
   std::string text() const;    // one short phrase, e.g. "left_eye confidence 0.13 < 0.30"
 };
 

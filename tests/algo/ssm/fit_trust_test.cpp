@@ -2,6 +2,9 @@
 // just past its limit, in the documented order, with its text.
 #include "algo/ssm/fit_trust.h"
 
+#include <string>
+
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 namespace fm::ssm {
@@ -65,6 +68,69 @@ TEST(FitTrust, DoubtsComeInTheDocumentedOrder) {
   EXPECT_EQ(d[4].text(), "left_eye is off the mesh");
   EXPECT_EQ(d[5].text(), "right_eye confidence 0.13 < 0.30");
   EXPECT_EQ(d[6].text(), "nose_tip confidence 0.02 < 0.30");
+}
+
+// A face found on its own geometry (all four landmarks on_geometry), in the model frame
+// (x to the subject's left, y up): eyes 62 mm apart, 45 mm above the nose tip, chin 65 mm below.
+ShapeFit found_face() {
+  ShapeFit f = good_fit();
+  f.on_geometry = {true, true, true, true};
+  f.on_target = {Vec3(0.031, 0.045, 0.07), Vec3(-0.031, 0.045, 0.07), Vec3(0.0, 0.0, 0.1), Vec3(0.0, -0.065, 0.08)};
+  return f;
+}
+
+TEST(FitTrust, AFaceFoundOnItsOwnGeometryIsMeasuredOutsideTheSpan) {
+  ShapeFit f = found_face();
+  f.shape_sd = 2.5;  // the foreign heads' figures (issue 14)
+  f.modes_at_limit = 20;
+  f.confidence = {0.1, 0.2, 0.05, 0.25};
+  EXPECT_TRUE(assess_fit(f).empty());
+  // One landmark only projected from the model: the span (and confidence) doubts are back.
+  f.on_geometry[1] = false;
+  const auto d = assess_fit(f);
+  ASSERT_EQ(d.size(), 6u);
+  EXPECT_EQ(d[0].kind, DoubtKind::kShapeSd);
+  EXPECT_EQ(d[1].kind, DoubtKind::kModesAtLimit);
+  EXPECT_EQ(d[2].kind, DoubtKind::kLandmarkConfidence);
+  // Without the override, the span rules as before.
+  TrustLimits strict;
+  strict.geometry_overrides_span = false;
+  f.on_geometry[1] = true;
+  EXPECT_EQ(assess_fit(f, strict).size(), 6u);
+}
+
+TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
+  const TrustLimits L;
+  auto one = [&](const ShapeFit& f) -> std::string {  // the only doubt, an anatomy one
+    const auto d = assess_fit(f, L);
+    if (d.size() != 1 || d[0].kind != DoubtKind::kAnatomy) return "not one anatomy doubt but " + std::to_string(d.size());
+    return d[0].text();
+  };
+  ShapeFit f = found_face();
+  f.on_target.left_eye.y() += 0.0085;  // one eye on the brow: 8.5 mm higher than the other
+  EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: eye level difference 8.5 mm (limit 8.0 mm)");
+  f = found_face();
+  f.on_target.left_eye.y() += 0.0079;  // just within
+  EXPECT_TRUE(assess_fit(f, L).empty());
+  f = found_face();
+  f.on_target.left_eye.x() = f.on_target.right_eye.x() + 0.044;  // D_eye 44 mm, both on the right side
+  auto d = assess_fit(f, L);
+  ASSERT_GE(d.size(), 2u);
+  EXPECT_EQ(d[0].text(), "the landmarks found on the scan do not form a face: D_eye 44.0 mm (limit 45.0 mm)");
+  f = found_face();
+  f.on_target.left_eye.x() += 0.01;
+  f.on_target.right_eye.x() += 0.01;  // both eyes shifted 10 mm: not centred on the nose
+  EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: eyes off the nose's midline 10.0 mm (limit 8.0 mm)");
+  f = found_face();
+  f.on_target.chin = Vec3(0.0, -0.025, 0.09);  // a lip taken for the chin, 25 mm below the nose
+  EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: chin below the nose tip 25.0 mm (limit 30.0 mm)");
+  // The frame is the fit's: a head turned 30 degrees about y is the same face.
+  f = found_face();
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.5236, Vec3::UnitY()).toRotationMatrix();
+  f.T_target_model.R = R;
+  for (Vec3* p : {&f.on_target.left_eye, &f.on_target.right_eye, &f.on_target.nose_tip, &f.on_target.chin}) *p = R * *p;
+  f.shape_sd = 2.5;
+  EXPECT_TRUE(assess_fit(f, L).empty());
 }
 
 }  // namespace
