@@ -141,10 +141,17 @@ void print_scan_table(const json& scan) {
   std::printf("  AB        %8.2f mm    %7.4f x D_eye\n", num(scan, "ab_mm"), num(scan, "ab"));
 }
 
+// Whether a stored scan's AB is trusted (issue 14: an AB whose path does not pass below the
+// chin is stored, flagged in its quality, and must not read like the other three).
+bool ab_trusted(const json& s) {
+  const json q = s.value("quality", json::object());
+  return !q.is_object() || q.value("ab_trusted", true);
+}
+
 void print_history(const json& reply, bool csv) {
   const json& scans = reply["scans"];
   if (csv) {
-    std::printf("scan_id,time,outcome,d_eye_mm,morpho_e_mm,morpho_g_mm,annuli_mm2,ab_mm,morpho_e,morpho_g,annuli,ab,lambda_nose,lambda_chin\n");
+    std::printf("scan_id,time,outcome,d_eye_mm,morpho_e_mm,morpho_g_mm,annuli_mm2,ab_mm,morpho_e,morpho_g,annuli,ab,lambda_nose,lambda_chin,ab_trusted\n");
     for (const json& s : scans) {
       std::printf("%lld,%s,%s", s.value("id", 0LL), date_of(s).c_str(), s.value("outcome", std::string()).c_str());
       for (const char* k : {"d_eye_mm", "morpho_e_mm", "morpho_g_mm", "annuli_mm2", "ab_mm", "morpho_e", "morpho_g", "annuli", "ab"}) {
@@ -156,8 +163,9 @@ void print_history(const json& reply, bool csv) {
         }
       }
       const json params = s.value("params", json::object());
-      std::printf(",%s,%s\n", params.contains("lambda_nose") ? params["lambda_nose"].dump().c_str() : "",
-                  params.contains("lambda_chin") ? params["lambda_chin"].dump().c_str() : "");
+      std::printf(",%s,%s,%s\n", params.contains("lambda_nose") ? params["lambda_nose"].dump().c_str() : "",
+                  params.contains("lambda_chin") ? params["lambda_chin"].dump().c_str() : "",
+                  s.contains("morpho_e") ? (ab_trusted(s) ? "1" : "0") : "");
     }
     return;
   }
@@ -165,14 +173,17 @@ void print_history(const json& reply, bool csv) {
   std::printf("history of %s (user %lld): %zu scan(s)\n", u.value("name", std::string("?")).c_str(), u.value("id", 0LL), scans.size());
   std::printf("  %-20s %8s %9s %9s %9s %9s   %s\n", "time", "D_eye mm", "Morpho_E", "Morpho_G", "Annuli", "AB", "change since the first scan");
   const json* first = nullptr;
+  int untrusted_ab = 0;
   for (const json& s : scans) {
     if (!s.contains("morpho_e")) {
       std::printf("  %-20s %s%s%s\n", date_of(s).c_str(), s.value("outcome", std::string("?")).c_str(), s.contains("reason") ? ": " : "",
                   s.value("reason", std::string()).c_str());
       continue;
     }
-    std::printf("  %-20s %8.2f %9.4f %9.4f %9.4f %9.4f", date_of(s).c_str(), num(s, "d_eye_mm"), num(s, "morpho_e"), num(s, "morpho_g"),
-                num(s, "annuli"), num(s, "ab"));
+    const bool ab_ok = ab_trusted(s);
+    untrusted_ab += ab_ok ? 0 : 1;
+    std::printf("  %-20s %8.2f %9.4f %9.4f %9.4f %9.4f%s", date_of(s).c_str(), num(s, "d_eye_mm"), num(s, "morpho_e"), num(s, "morpho_g"),
+                num(s, "annuli"), num(s, "ab"), ab_ok ? " " : "*");
     if (first == nullptr) {
       first = &s;
       std::printf("   (first)\n");
@@ -180,6 +191,9 @@ void print_history(const json& reply, bool csv) {
       const auto pct = [&](const char* k) { return 100.0 * (num(s, k) / num(*first, k) - 1.0); };
       std::printf("   E %+5.1f %%  G %+5.1f %%  Annuli %+5.1f %%  AB %+5.1f %%\n", pct("morpho_e"), pct("morpho_g"), pct("annuli"), pct("ab"));
     }
+  }
+  if (untrusted_ab > 0) {
+    std::printf("  * AB not trusted on %d scan(s): its path does not pass below the chin (quality.ab_reason)\n", untrusted_ab);
   }
   const json& refs = reply["references"];
   if (!refs.empty()) {

@@ -29,8 +29,12 @@ check "history --json" 0 history 1 --json
 has_keys "$work/out" morpho_e outcome
 check "history table" 0 history "Eve Example"
 expect "the table has the first scan" "(first)"
+# An AB the scan does not trust (its path above the chin, issue 14) is marked, not shown like the rest.
+if grep -q '"ab_trusted": *false' "$work/scan.json"; then ab_flag=0; expect "an untrusted AB is marked" "AB not trusted on 1 scan"
+else ab_flag=1; grep -q "AB not trusted" "$work/out" && bad "a trusted AB marked untrusted" || ok "a trusted AB is not marked"; fi
 check "history --csv" 0 history 1 --csv
-expect "csv header" "^scan_id,time,outcome,d_eye_mm"
+expect "csv header" "^scan_id,time,outcome,d_eye_mm.*,ab_trusted$"
+tail -n 1 "$work/out" | grep -q ",$ab_flag\$" && ok "csv: ab_trusted $ab_flag as stored" || bad "csv ab_trusted: $(tail -n 1 "$work/out")"
 [ "$(wc -l < "$work/out")" -eq 2 ] && ok "csv: one row per stored scan" || bad "csv rows: $(cat "$work/out")"
 check "add-reference" 0 add-reference 1 weight 71.5 kg
 check "a reference in the wrong unit" 2 add-reference 1 weight 71.5 cm
