@@ -133,8 +133,12 @@ Result<int> open_listen_socket(const DaemonConfig& cfg, bool& created) {
     return make_error(ErrorCode::kIo, msg);
   }
   if (!cfg.socket_group.empty()) {
+    // Under the unit (Group=facemorph) the file already has the group: no chown, which the
+    // unit's system call filter (~@privileged) refuses.
     const gid_t g = resolve_group(cfg.socket_group, "socket_group");
-    if (g != static_cast<gid_t>(-1) && ::chown(cfg.socket.c_str(), static_cast<uid_t>(-1), g) != 0) {
+    struct stat made{};
+    const bool has_group = ::stat(cfg.socket.c_str(), &made) == 0 && made.st_gid == g;
+    if (g != static_cast<gid_t>(-1) && !has_group && ::chown(cfg.socket.c_str(), static_cast<uid_t>(-1), g) != 0) {
       log(LogLevel::kWarning, "chown %s to group %s: %s", cfg.socket.c_str(), cfg.socket_group.c_str(), std::strerror(errno));
     }
   }
