@@ -21,7 +21,24 @@ CROSS_TOOLCHAIN  := $(CURDIR)/toolchain/aarch64-linux-gnu.cmake
 CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libopenni2-dev libsqlite3-dev libgpiod-dev
 CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
 
-.PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean
+.PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean \
+        package-deps package package-test
+
+# Debian packages (issue 18, packaging/): dpkg-dev's tools, lintian; the clean-root test
+# (packaging/clean-root-test.sh) also debootstrap and python3 (its sd_notify listener).
+PKG_OUT       ?= build/deb
+PKG_PKGS      := dpkg-dev lintian
+PKG_TEST_PKGS := debootstrap python3
+PKG_VERSION    = $(shell dpkg-parsechangelog -l packaging/debian/changelog -SVersion)
+
+# $(call install_missing,PKGS): apt-get installs those of PKGS that are not installed.
+define install_missing
+@missing=$$(for p in $(1); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
+if [ -n "$$missing" ]; then \
+  echo "installing:$$missing"; \
+  $(SUDO) apt-get update -q && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $$missing; \
+fi
+endef
 
 all: build
 
@@ -92,6 +109,26 @@ bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_recon
 	$(BUILD_DIR)/tests/bench/fm_bench_landmarks
 	$(BUILD_DIR)/tests/bench/fm_bench_pose
+
+# The .debs for amd64 and arm64 (the arm64 ones cross-built, as cross-build does), then lintian
+# on all of them (warnings and errors fail; the remaining tags are overridden with a reason in
+# packaging/debian/*.lintian-overrides). Only the three programs are built (build/pkg-ARCH).
+package-deps: cross-deps
+	$(call install_missing,$(PKG_PKGS))
+
+package: package-deps
+	JOBS=$(JOBS) packaging/build-deb.sh amd64 $(PKG_OUT)
+	JOBS=$(JOBS) packaging/build-deb.sh arm64 $(PKG_OUT)
+	lintian --fail-on error,warning --display-info --show-overrides \
+	  $(PKG_OUT)/facemorph*_$(PKG_VERSION)_amd64.deb $(PKG_OUT)/facemorph*_$(PKG_VERSION)_arm64.deb \
+	  $(PKG_OUT)/facemorph-models_$(PKG_VERSION)_all.deb
+	@ls -l $(PKG_OUT)/*_$(PKG_VERSION)_*.deb
+
+# Slow (minutes; outside make test): a clean Debian 12 root by debootstrap, the amd64 packages
+# installed with apt, the daemon run as its unit runs it, a scan, apt purge (README).
+package-test: package
+	$(call install_missing,$(PKG_TEST_PKGS))
+	$(SUDO) packaging/clean-root-test.sh $(PKG_OUT)
 
 clean:
 	rm -rf build
