@@ -204,7 +204,8 @@ if(FM_BUILD_DAEMON)
   endif()
 
   add_test(NAME daemon.units COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/units_test.sh
-           ${PROJECT_SOURCE_DIR}/systemd $<TARGET_FILE:facemorphd> ${PROJECT_SOURCE_DIR}/docs/man)
+           ${PROJECT_SOURCE_DIR}/systemd $<TARGET_FILE:facemorphd> ${PROJECT_SOURCE_DIR}/docs/man
+           ${CMAKE_CROSSCOMPILING_EMULATOR})
   set_tests_properties(daemon.units PROPERTIES LABELS daemon)
 endif()
 

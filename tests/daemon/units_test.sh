@@ -5,11 +5,13 @@
 # service's exposure at most 2.0; the daemon accepts the unit's own ExecStart arguments with the
 # shipped configuration file and puts its state and socket where the unit's directories are;
 # sysusers.d and tmpfiles.d apply to an empty root; the udev rules are well formed.
-# Usage: units_test.sh SYSTEMD_DIR FACEMORPHD MAN_DIR (the man pages the units' Documentation=
-# names, which verify looks up with man(1)).
+# Usage: units_test.sh SYSTEMD_DIR FACEMORPHD MAN_DIR [EMULATOR...]: MAN_DIR holds the man pages
+# the units' Documentation= names (verify looks them up with man(1)); EMULATOR runs a
+# cross-built FACEMORPHD (CMAKE_CROSSCOMPILING_EMULATOR: qemu-aarch64 and its arguments).
 set -euo pipefail
 src=$(cd "$1" && pwd) daemon=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
 export MANPATH=$3
+emulator=("${@:4}")
 command -v systemd-analyze >/dev/null || { echo "systemd-analyze is missing (apt-get install systemd)"; exit 1; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail=0
@@ -65,7 +67,7 @@ args=()
 while [ $# -gt 0 ]; do
   if [ "$1" = --config ]; then args+=(--config "$src/facemorphd.conf"); shift 2; else args+=("$1"); shift; fi
 done
-if eff=$("$daemon" "${args[@]}" --check-config 2>&1); then
+if eff=$("${emulator[@]}" "$daemon" "${args[@]}" --check-config 2>&1); then
   echo "ok: facemorphd accepts the unit's ExecStart arguments with the shipped configuration"
 else
   echo "FAIL: facemorphd ${args[*]} --check-config: $eff"; fail=1
