@@ -25,10 +25,12 @@ CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_A
         package-deps package package-test
 
 # Debian packages (issue 18, packaging/): dpkg-dev's tools, lintian; the clean-root test
-# (packaging/clean-root-test.sh) also debootstrap and python3 (its sd_notify listener).
+# (packaging/clean-root-test.sh) also debootstrap, python3 (its sd_notify listener) and
+# systemd-container (systemd-nspawn boots the root, so the units run under systemd); the
+# arm64 check qemu-user (from cross-deps).
 PKG_OUT       ?= build/deb
 PKG_PKGS      := dpkg-dev lintian
-PKG_TEST_PKGS := debootstrap python3
+PKG_TEST_PKGS := debootstrap python3 systemd-container
 PKG_VERSION    = $(shell dpkg-parsechangelog -l packaging/debian/changelog -SVersion)
 
 # $(call install_missing,PKGS): apt-get installs those of PKGS that are not installed.
@@ -125,10 +127,13 @@ package: package-deps
 	@ls -l $(PKG_OUT)/*_$(PKG_VERSION)_*.deb
 
 # Slow (minutes; outside make test): a clean Debian 12 root by debootstrap, the amd64 packages
-# installed with apt, the daemon run as its unit runs it, a scan, apt purge (README).
+# installed with apt, the daemon run as its unit runs it, a scan, apt purge; then the arm64
+# packages' dependencies resolved by apt as an arm64 system and the programs run under qemu
+# (README "Packages and installation").
 package-test: package
 	$(call install_missing,$(PKG_TEST_PKGS))
 	$(SUDO) packaging/clean-root-test.sh $(PKG_OUT)
+	$(SUDO) packaging/arm64-root-test.sh $(PKG_OUT)
 
 clean:
 	rm -rf build

@@ -13,7 +13,14 @@
 #     facemorphctl; someone else is refused; SIGTERM stops it cleanly; then once more through
 #     socket activation (systemd-socket-activate with facemorphd.socket's settings): the client
 #     connects first, the daemon takes the passed socket and answers from the same database;
-#  5. apt purge (+ autoremove) and checks that nothing of the packages is left.
+#  5. where systemd-nspawn can boot the root (systemd as PID 1; it does on this machine, see
+#     README), boots it: the units enabled by the postinst are active at boot (the service on
+#     the socket's descriptor), the sandbox is really on (seccomp, no capabilities, own network
+#     and mount namespaces, /usr read-only), a scan under the real unit, no permission errors
+#     in its journal; apt purge runs there (the prerm stops the units through systemd);
+#     otherwise apt purge runs in the chroot. Both: + autoremove, and the root's file list is
+#     then the clean root's (the clean root is booted once before the install, so what a boot
+#     writes counts as clean).
 # Usage: packaging/clean-root-test.sh DEB_DIR   (root, or sudo)
 set -euo pipefail
 debs=$(cd "${1:?usage: clean-root-test.sh DEB_DIR}" && pwd)
@@ -45,6 +52,7 @@ root_pid() {
 }
 cleanup() {
   [ -z "$listener" ] || kill "$listener" 2>/dev/null || true
+  [ -z "${nspawn:-}" ] || { kill "$nspawn" 2>/dev/null || true; wait "$nspawn" 2>/dev/null || true; nspawn=; }
   for m in dev/pts dev sys proc; do mountpoint -q "$root/$m" && umount -l "$root/$m"; done
   return 0
 }
@@ -65,11 +73,55 @@ debootstrap --variant=minbase --include=systemd,udev,man-db --cache-dir="$cache"
   echo "deb $mirror bookworm-updates main"
   [ -z "$security" ] || echo "deb $security bookworm-security main"
 } > "$root/etc/apt/sources.list"
-mount -t proc proc "$root/proc"; mount -t sysfs sys "$root/sys"
-mount --bind /dev "$root/dev"; mount --bind /dev/pts "$root/dev/pts"
+mount_root() {
+  mount -t proc proc "$root/proc"; mount -t sysfs sys "$root/sys"
+  mount --bind /dev "$root/dev"; mount --bind /dev/pts "$root/dev/pts"
+}
+mount_root
 cp /etc/resolv.conf "$root/etc/resolv.conf"
 in_root apt-get update -q >/dev/null
 ok "clean root in $(( $(date +%s) - t0 )) s"
+
+# The root booted with systemd as PID 1 (systemd-nspawn, its own network namespace), where the
+# machine can: the units run as systemd runs them, sandbox included. boot_root starts it and
+# sets $leader (the container's PID 1, seen from here); in_boot runs a command inside.
+nspawn= leader=
+in_boot() { nsenter -t "$leader" -a -- "$@"; }
+boot_root() {
+  cleanup
+  systemd-nspawn -q -D "$root" --register=no --keep-unit --private-network --console=passive -b \
+    > "$src/build/clean-root-boot.log" 2>&1 &
+  nspawn=$!
+  local p state=
+  for _ in $(seq 300); do
+    leader=
+    for p in $(pgrep -P "$nspawn" || true); do [ "$(cat "/proc/$p/comm" 2>/dev/null)" = systemd ] && leader=$p; done
+    [ -n "$leader" ] && state=$(in_boot systemctl is-system-running 2>/dev/null || true)
+    case $state in running|degraded) return 0 ;; esac
+    kill -0 "$nspawn" 2>/dev/null || return 1
+    sleep 0.2
+  done
+  return 1
+}
+poweroff_root() {
+  in_boot systemctl poweroff >/dev/null 2>&1 || kill -TERM "$nspawn" 2>/dev/null || true
+  wait "$nspawn" 2>/dev/null || true
+  nspawn= leader=
+  mount_root
+}
+# One boot of the clean root before anything is installed: what booting writes into the root
+# (machine-id, random seed, systemd's state) is then part of the clean state the purge is
+# compared with. No systemd-nspawn, or no boot: the booted part is left out, and said so.
+booted=no
+if command -v systemd-nspawn >/dev/null && boot_root; then
+  booted=yes
+  ok "the clean root boots (systemd $(in_boot systemctl --version | sed -n '1s/systemd \([0-9]*\).*/\1/p') as PID 1 in systemd-nspawn): $(in_boot systemctl is-system-running || true)"
+  poweroff_root
+else
+  [ -z "$nspawn" ] || { kill "$nspawn" 2>/dev/null || true; wait "$nspawn" 2>/dev/null || true; nspawn=; }
+  mountpoint -q "$root/proc" || mount_root
+  echo "note: the root cannot be booted here (systemd-nspawn: $(command -v systemd-nspawn || echo missing); $(tail -n2 "$src/build/clean-root-boot.log" 2>/dev/null | tr '\n' ' ')): the units are not run under systemd"
+fi
 
 # What a clean root holds, to compare with after the purge (apt's and dpkg's own books aside).
 snapshot() {
@@ -137,7 +189,6 @@ install -d -m "$(key RuntimeDirectoryMode)" -o "$uid" -g "$(in_root getent group
 in_root install -d -m 0755 /srv/facemorph-test
 in_root facemorph simulate --out /srv/facemorph-test/visit1 --subject-seed 1 --sex f --fat 0.4 --seed 41 >/dev/null
 in_root chmod -R a+rX /srv/facemorph-test
-cp "$root$conf" "$src/build/clean-root-conf.orig"
 printf '\n# clean-root test\nsensor = replay:/srv/facemorph-test\n' >> "$root$conf"
 # systemd's side of the notify protocol, on the host, at a path inside the root.
 python3 "$src/packaging/notify-listen.py" "$root/run/fm-notify.sock" "$src/build/clean-root-notify.log" &
@@ -210,15 +261,68 @@ apid=$(root_pid "$activated")
 if wait "$activated"; then ok "activated facemorphd: SIGTERM, exit 0"; else bad "activated facemorphd exited with $?"; fi
 rm -f "$root$sock" "$root/tmp/fm-as-unit.sh"   # systemd removes its socket (RemoveOnStop=yes)
 kill "$listener" 2>/dev/null || true; listener=; rm -f "$root/run/fm-notify.sock"
-# The test's own leftovers go before the purge check: the recording, the tester, the edit.
-in_root userdel --remove fmtester 2>/dev/null
-rm -rf "$root/srv/facemorph-test"
-cp "$src/build/clean-root-conf.orig" "$root$conf"
 
-echo "== 5. apt purge"
-in_root env DEBIAN_FRONTEND=noninteractive apt-get purge -y -q "${pkgs[@]}" > "$src/build/clean-root-purge.log" 2>&1 \
-  && in_root env DEBIAN_FRONTEND=noninteractive apt-get autoremove --purge -y -q >> "$src/build/clean-root-purge.log" 2>&1 \
-  || { tail -20 "$src/build/clean-root-purge.log"; bad "apt purge"; }
+purge_with() {  # purge_with RUNNER: apt purge + autoremove through in_root or in_boot
+  "$1" env DEBIAN_FRONTEND=noninteractive apt-get purge -y -q "${pkgs[@]}" > "$src/build/clean-root-purge.log" 2>&1 \
+    && "$1" env DEBIAN_FRONTEND=noninteractive apt-get autoremove --purge -y -q >> "$src/build/clean-root-purge.log" 2>&1 \
+    || { tail -20 "$src/build/clean-root-purge.log"; bad "apt purge"; }
+}
+if [ $booted = yes ]; then
+  echo "== 5. booted: the units under systemd (PID 1 in systemd-nspawn), then apt purge there"
+  if boot_root; then
+    for u in facemorphd.socket facemorphd.service; do
+      st=$(in_boot systemctl is-active "$u" || true)
+      [ "$st" = active ] && ok "$u active at boot (enabled by the postinst)" || bad "$u: $st; $(in_boot journalctl -b -u "$u" --no-pager | tail -n5)"
+    done
+    mpid=$(in_boot systemctl show -p MainPID --value facemorphd.service)
+    hpid=
+    for p in $(pgrep -x facemorphd || true); do  # the one in the container's PID namespace
+      [ "$(readlink "/proc/$p/ns/pid")" = "$(readlink "/proc/$leader/ns/pid")" ] && hpid=$p
+    done
+    if [ -n "$hpid" ]; then
+      st=/proc/$hpid/status
+      echo "   facemorphd (pid $mpid in the container): $(grep -E '^(Uid|NoNewPrivs|Seccomp|CapBnd|CapEff)' "$st" | tr -s '\t ' ' ' | tr '\n' ';')"
+      [ "$(awk '/^Uid/ {print $2}' "$st")" = "$uid" ] && [ "$(awk '/^NoNewPrivs/ {print $2}' "$st")" = 1 ] \
+        && [ "$(awk '/^Seccomp:/ {print $2}' "$st")" = 2 ] && [ "$(awk '/^CapBnd/ {print $2}' "$st")" = 0000000000000000 ] \
+        && ok "the sandbox is on: uid facemorph, NoNewPrivs, seccomp filter, empty bounding set" || bad "sandbox: $(cat "$st")"
+      [ "$(readlink "/proc/$hpid/ns/net")" != "$(readlink "/proc/$leader/ns/net")" ] && [ "$(readlink "/proc/$hpid/ns/mnt")" != "$(readlink "/proc/$leader/ns/mnt")" ] \
+        && ok "own network namespace (PrivateNetwork) and mount namespace (ProtectSystem, PrivateTmp)" || bad "namespaces"
+      ro=$(nsenter -t "$hpid" -m -- sh -c 'touch /usr/fm-probe 2>&1; touch /var/lib/facemorph/fm-probe 2>&1 && rm -f /var/lib/facemorph/fm-probe && echo state-writable' || true)
+      grep -q 'Read-only file system' <<<"$ro" && grep -q state-writable <<<"$ro" && ok "in its mount namespace /usr is read-only, the state directory writable" || bad "ProtectSystem: $ro"
+    else
+      bad "no MainPID for facemorphd.service ($mpid)"
+    fi
+    bscore=$(in_boot systemd-analyze security --no-pager facemorphd.service 2>&1 | sed -n 's/.*Overall exposure level for [^:]*: \([0-9.]*\) .*/\1/p')
+    ok "systemd-analyze security of the running unit: ${bscore:-?}"
+    as_booted() { in_boot setpriv --reuid=fmtester --regid=fmtester --init-groups env HOME=/home/fmtester facemorphctl "$@"; }
+    if scan=$(as_booted scan "$id_" --wait --timeout 120 2>&1); then ok "scan under the unit: $(tr '\n' ' ' <<<"$scan" | cut -c1-120)"; else bad "scan under the unit: $scan; $(in_boot journalctl -b -u facemorphd --no-pager | tail -n8)"; fi
+    n=$(as_booted history "$id_" --csv 2>/dev/null | wc -l)
+    [ "$n" -ge 3 ] && ok "history under the unit: $((n - 1)) scans (the chroot run's and this one)" || bad "history under the unit: $n lines"
+    jr=$(in_boot journalctl -b -u facemorphd --no-pager -o cat | grep -c -E 'Operation not permitted|denied' || true)
+    [ "$jr" = 0 ] && ok "the daemon's journal has no 'Operation not permitted' or 'denied'" || bad "journal: $(in_boot journalctl -b -u facemorphd --no-pager -o cat | grep -E 'Operation not permitted|denied')"
+    in_boot journalctl -b -u facemorphd --no-pager -o cat > "$src/build/clean-root-journal.log" || true
+    purge_with in_boot
+    for u in facemorphd.socket facemorphd.service; do
+      st=$(in_boot systemctl is-active "$u" || true)
+      [ "$st" != active ] && ok "$u stopped by the purge ($st)" || bad "$u still active after the purge"
+    done
+    poweroff_root
+  else
+    bad "the root booted before the install but not after it: $(tail -n5 "$src/build/clean-root-boot.log")"
+    [ -z "$nspawn" ] || { kill "$nspawn" 2>/dev/null || true; wait "$nspawn" 2>/dev/null || true; nspawn=; }
+    mountpoint -q "$root/proc" || mount_root
+    purge_with in_root
+  fi
+else
+  echo "== 5. apt purge (in the chroot)"
+  purge_with in_root
+fi
+# The test's own leftovers go before the comparison: the recording and the tester; and when the
+# purge ran in the booted root, the chroot phase's /run/facemorph on the root's disk (booted,
+# systemd mounts a tmpfs over /run, and the postrm removed the directory in that one).
+in_root userdel --remove fmtester 2>/dev/null || true
+rm -rf "$root/srv/facemorph-test"
+[ $booted = no ] || rm -rf "$root/run/facemorph"
 snapshot > "$src/build/clean-root-after.txt"
 # Not the packages': shadow's backups of the files useradd/userdel changed for the test's own
 # tester account, and a load marker of systemd's tools (the root's /run is no tmpfs here).
