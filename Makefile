@@ -135,5 +135,7 @@ package-test: package
 	$(SUDO) packaging/clean-root-test.sh $(PKG_OUT)
 	$(SUDO) packaging/arm64-root-test.sh $(PKG_OUT)
 
+# --one-file-system: a clean-root test killed hard may leave the host's /dev bind-mounted in
+# build/clean-root-*; rm must not descend into it.
 clean:
-	rm -rf build
+	rm -rf --one-file-system build

@@ -65,7 +65,7 @@ security=$(apt-get indextargets --format '$(REPO_URI) $(RELEASE)' 'Component: ma
            | awk '$2 == "bookworm-security" { print $1; exit }')
 [ -n "$mirror" ] || { echo "clean-root-test: apt has no bookworm main source here" >&2; exit 2; }
 echo "== 1. debootstrap bookworm from $mirror into $root"
-cleanup; rm -rf "$root"; mkdir -p "$cache"
+cleanup; rm -rf --one-file-system "$root"; mkdir -p "$cache"   # never into a bind-mounted /dev
 debootstrap --variant=minbase --include=systemd,udev,man-db --cache-dir="$cache" bookworm "$root" "$mirror" \
   > "$src/build/clean-root-debootstrap.log" 2>&1 || { tail -20 "$src/build/clean-root-debootstrap.log"; exit 1; }
 {
