@@ -301,11 +301,16 @@ if [ $booted = yes ]; then
     jr=$(in_boot journalctl -b -u facemorphd --no-pager -o cat | grep -c -E 'Operation not permitted|denied' || true)
     [ "$jr" = 0 ] && ok "the daemon's journal has no 'Operation not permitted' or 'denied'" || bad "journal: $(in_boot journalctl -b -u facemorphd --no-pager -o cat | grep -E 'Operation not permitted|denied')"
     in_boot journalctl -b -u facemorphd --no-pager -o cat > "$src/build/clean-root-journal.log" || true
-    purge_with in_boot
+    # Removal (not purge) stops the units and keeps the data and the configuration.
+    in_boot env DEBIAN_FRONTEND=noninteractive apt-get remove -y -q facemorphd > "$src/build/clean-root-remove.log" 2>&1 || bad "apt remove"
     for u in facemorphd.socket facemorphd.service; do
       st=$(in_boot systemctl is-active "$u" || true)
-      [ "$st" != active ] && ok "$u stopped by the purge ($st)" || bad "$u still active after the purge"
+      [ "$st" != active ] && ok "$u stopped by apt remove ($st)" || bad "$u still active after apt remove"
     done
+    [ -f "$root$state/facemorph.db" ] && [ -f "$root$conf" ] && ok "apt remove keeps $state/facemorph.db and $conf" \
+      || bad "apt remove lost the database or the configuration"
+    purge_with in_boot
+    [ ! -e "$root$state" ] && [ ! -e "$root/etc/facemorph" ] && ok "apt purge removed $state and /etc/facemorph" || bad "purge left $state or /etc/facemorph"
     poweroff_root
   else
     bad "the root booted before the install but not after it: $(tail -n5 "$src/build/clean-root-boot.log")"
