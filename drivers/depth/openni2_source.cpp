@@ -489,6 +489,19 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
 
 OniFileSource::~OniFileSource() {
   if (device_cb_ != nullptr) oniUnregisterDeviceCallbacks(device_cb_);
+  // The player's thread pushes frames into the stream until the device is closed: with the
+  // stream destroyed under it (or, closed first, with the device) it runs into freed memory (a
+  // crash inside libOniFile or libOpenNI2 at close, about 1 run in 20 with two suites in
+  // parallel: its thread in the player loop, the main thread joining it in the device's
+  // close). So first the manual trigger (speed -1: after the frame in hand the player waits
+  // for a reader), time for that frame (two frame periods), then stream stopped, destroyed,
+  // and the device closed.
+  if (device_) {
+    const float manual = -1.0f;
+    (void)oniDeviceSetProperty(device_.get(), ONI_DEVICE_PROPERTY_PLAYBACK_SPEED, &manual, sizeof manual);
+    std::this_thread::sleep_for(std::chrono::milliseconds(70));
+  }
+  if (stream_) oniStreamStop(stream_.get());
   stream_.reset();
   device_.reset();  // stops the player's thread
   // OniFile 2.2 stops its player thread with a bounded wait and then pthread_cancel, without
