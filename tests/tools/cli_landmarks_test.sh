@@ -24,19 +24,15 @@ check no-args 2 landmarks
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n5 5 5\n5.01 5 5\n5 5.01 5\n3 0 1 2\n' >"$work/tri.ply"
 check not-a-face 3 landmarks --mesh "$work/tri.ply" --out "$work/x.json"
 
-# Faces outside the model's span (foreign heads, never in the model's training; issue 14): the
-# surface fits, the shape does not. Where the eyes, nose tip and chin are all found on the
-# head's own geometry (seed 3: open eyes, average depth) the landmarks are measured; where the
-# eyes are not (seed 9: deep-set eyes) the scan is refused as out of span, the fit in the JSON.
-check foreign-head 0 head --family foreign --subject-seed 3 --sex f --fat 0.5 --out "$work/foreign.ply" \
+# A face outside the model's span (a foreign head, never in the model's training; issue 14) whose
+# eyes are not found on its own geometry (seed 9: deep-set eyes): refused as out of span, with
+# the fit's figures and what was found on the geometry in the JSON. (A foreign head whose four
+# landmarks are found there is measured: fm_test_ssm, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry.)
+check foreign-head 0 head --family foreign --subject-seed 9 --sex f --fat 0.5 --out "$work/foreign.ply" \
       --landmarks-out "$work/foreign_true.json"
-check foreign-on-geometry 0 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
-has_keys "$work/out" trusted landmarks fit on_geometry eye_dome_mm shape_sd
-check foreign-deep-set-head 0 head --family foreign --subject-seed 9 --sex f --fat 0.5 --out "$work/foreign9.ply" \
-      --landmarks-out "$work/foreign9_true.json"
-check foreign-refused 3 landmarks --mesh "$work/foreign9.ply" --out "$work/x.json" --json
+check foreign-refused 3 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
 grep -q "outside the shape model's span" "$work/err" && ok "foreign head: out of span" || bad "foreign head: $(cat "$work/err")"
-has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry
+has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm
 
 # The full chain on a short recording.
 check simulate 0 simulate --out "$work/rec" --subject-seed 7 --sex m --fat 0.4 --frames 40

@@ -133,6 +133,7 @@ TEST(FitShapeModel, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry) {
     p.seed = seed;
     p.male = seed % 2 == 0;
     p.fat = u(rng);
+    p.cell_m = 0.003;  // the coarsest lattice the generator draws (1.8-3 mm): the fastest heads
     const sim::ForeignHead h = sim::generate_foreign_head(p);
     const double d = (h.landmarks.left_eye - h.landmarks.right_eye).norm();
     TriMesh scan = test::cut_face_region(h.mesh, h.landmarks, 1.8 * d, -0.3);
