@@ -72,8 +72,10 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits)
   if (fit.inlier_share < limits.min_inlier_share) {
     out.push_back({DoubtKind::kInlierShare, -1, fit.inlier_share, limits.min_inlier_share});
   }
-  const bool on_geometry = fit.on_geometry[0] && fit.on_geometry[1] && fit.on_geometry[2] && fit.on_geometry[3];
-  if (limits.geometry_overrides_span && on_geometry) {
+  // All four landmarks found on the scan's own geometry: the model is then only their prior.
+  const bool model_is_prior = limits.geometry_overrides_span && fit.on_geometry[0] && fit.on_geometry[1] &&
+                              fit.on_geometry[2] && fit.on_geometry[3];
+  if (model_is_prior) {
     anatomy_doubts(fit, limits, out);
   } else {
     if (fit.shape_sd > limits.max_shape_sd) out.push_back({DoubtKind::kShapeSd, -1, fit.shape_sd, limits.max_shape_sd});
@@ -86,7 +88,7 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits)
     const auto k = static_cast<std::size_t>(j);
     if (!fit.projected[k]) {
       out.push_back({DoubtKind::kLandmarkOffMesh, j, 0.0, 0.0});
-    } else if (fit.confidence[k] < limits.min_confidence && !(limits.geometry_overrides_span && on_geometry)) {
+    } else if (!model_is_prior && fit.confidence[k] < limits.min_confidence) {
       out.push_back({DoubtKind::kLandmarkConfidence, j, fit.confidence[k], limits.min_confidence});
     }
   }
