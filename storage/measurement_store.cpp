@@ -9,6 +9,10 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cstddef>
+#include <cstdio>
+#include <memory>
+#include <new>
 #include <set>
 #include <system_error>
 #include <utility>
@@ -23,6 +27,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr std::string_view kSqliteMagic("SQLite format 3\0", 16);
+constexpr const char* kPartialBackupSuffix = ".partial";
 
 // The scan columns, in the order read_scan() (store_records.cpp) expects.
 constexpr const char* kScanSelect =
@@ -47,21 +52,46 @@ Status make_directory(const fs::path& dir) {
 }
 
 // A non-empty file that does not start with SQLite's magic string is not a database: kCorrupt,
-// decided without handing the file to SQLite at all. Ok for an empty file (a new database).
+// decided before SQLite may write to it. Ok for an empty file (a new database).
+// The header is read through SQLite's own VFS, never with open()/close(): this process may
+// already hold a connection to the file (the daemon opens one store per thread), and close() of
+// any descriptor of a file drops every POSIX lock the process holds on it. Without its locks a
+// WAL connection looks absent to other processes: the next one to close (an admin's sqlite3, a
+// backup script) believes itself the last, checkpoints and deletes the WAL, and every later
+// commit of this process goes to the unlinked WAL and is lost at the next crash (found by the
+// kill campaign, tests/daemon/kill_campaign.cpp; "How To Corrupt An SQLite Database File" 2.2).
+// SQLite's unix VFS defers such closes while the inode is locked.
 Status check_magic(const fs::path& db_path) {
-  UniqueFd fd(::open(db_path.c_str(), O_RDONLY | O_CLOEXEC));
-  if (fd.get() < 0) return io_error("open " + quote_path(db_path), errno);
-  std::array<char, 100> header{};
-  std::size_t got = 0;
-  while (got < header.size()) {
-    const ssize_t n = ::read(fd.get(), header.data() + got, header.size() - got);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return io_error("read " + quote_path(db_path), errno);
-    if (n == 0) break;
-    got += static_cast<std::size_t>(n);
+  sqlite3_vfs* vfs = sqlite3_vfs_find(nullptr);
+  if (vfs == nullptr) return make_error(ErrorCode::kIo, "store: no SQLite VFS");
+  std::error_code ec;
+  const fs::path full = fs::absolute(db_path, ec);
+  if (ec) return make_error(ErrorCode::kIo, "store: path of " + quote_path(db_path) + ": " + ec.message());
+  // xOpen needs a name as SQLite makes them (URI parameters after the terminator).
+  const std::unique_ptr<const char, void (*)(const char*)> name(
+      sqlite3_create_filename(full.c_str(), "", "", 0, nullptr), [](const char* p) { sqlite3_free_filename(p); });
+  if (!name) throw std::bad_alloc();
+  auto storage = std::make_unique<std::max_align_t[]>(
+      (static_cast<std::size_t>(vfs->szOsFile) + sizeof(std::max_align_t) - 1) / sizeof(std::max_align_t));
+  auto* file = reinterpret_cast<sqlite3_file*>(storage.get());
+  int out_flags = 0;
+  int rc = vfs->xOpen(vfs, name.get(), file, SQLITE_OPEN_READONLY | SQLITE_OPEN_MAIN_DB, &out_flags);
+  if (rc != SQLITE_OK) {
+    if (file->pMethods != nullptr) file->pMethods->xClose(file);
+    return make_error(ErrorCode::kIo, "store: open " + quote_path(db_path) + ": " + sqlite3_errstr(rc));
   }
-  if (got == 0) return {};
-  if (got < header.size() || std::string_view(header.data(), kSqliteMagic.size()) != kSqliteMagic) {
+  sqlite3_int64 size = 0;
+  std::array<char, 100> header{};
+  rc = file->pMethods->xFileSize(file, &size);
+  if (rc == SQLITE_OK && size > 0) {
+    rc = file->pMethods->xRead(file, header.data(), static_cast<int>(header.size()), 0);
+    if (rc == SQLITE_IOERR_SHORT_READ) rc = SQLITE_OK;  // judged by size below
+  }
+  file->pMethods->xClose(file);
+  if (rc != SQLITE_OK) return make_error(ErrorCode::kIo, "store: read " + quote_path(db_path) + ": " + sqlite3_errstr(rc));
+  if (size == 0) return {};
+  if (size < static_cast<sqlite3_int64>(header.size()) ||
+      std::string_view(header.data(), kSqliteMagic.size()) != kSqliteMagic) {
     return make_error(ErrorCode::kCorrupt, "store: database " + quote_path(db_path) + " is not an SQLite database");
   }
   return {};
@@ -213,6 +243,17 @@ Status prepare_all(MeasurementStore::Impl& s) {
   return {};
 }
 
+// Removes what backups interrupted by a crash left in backups/ (best effort: never a whole copy).
+void remove_partial_backups(const fs::path& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().native();
+    for (const std::string_view suffix : {std::string_view(kPartialBackupSuffix), std::string_view(".partial-journal")}) {
+      if (name.size() > suffix.size() && name.ends_with(suffix)) (void)::unlink(it->path().c_str());
+    }
+  }
+}
+
 // Removes every entry of files/ that no scan references (a crash between the files and the
 // commit, a temp file of an interrupted write, a file delete_user could not remove). Skipped
 // when another store holds files.lock, i.e. is between writing files and committing.
@@ -289,6 +330,7 @@ Result<std::unique_ptr<MeasurementStore::Impl>> open_impl(const StoreConfig& cfg
   if (!existed) (void)sync_directory(cfg.state_dir);  // best effort: the new database's entry
   if (Status ok = prepare_all(*s); !ok) return std::move(ok).error();
   if (Status ok = open_lock_file(*s); !ok) return std::move(ok).error();
+  remove_partial_backups(s->backups_dir);
   bool checked = false;
   auto removed = remove_orphans(*s, checked);
   if (!removed) return std::move(removed).error();
@@ -444,37 +486,45 @@ Result<std::uint64_t> MeasurementStore::backup_to(const fs::path& dest) const {
   FM_ASSERT(impl_ != nullptr, "use of a moved-from MeasurementStore");
   return guarded("backup", [&]() -> Result<std::uint64_t> {
     const Impl& s = *impl_;
-    const int fd = ::open(dest.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
-    if (fd < 0) {
-      if (errno == EEXIST) {
-        return make_error(ErrorCode::kInvalidArgument, "store: backup: " + quote_path(dest) + " already exists (never overwritten)");
-      }
-      return io_error("backup: create " + quote_path(dest), errno);
+    std::error_code ec;
+    if (fs::exists(fs::symlink_status(dest, ec))) {
+      return make_error(ErrorCode::kInvalidArgument, "store: backup: " + quote_path(dest) + " already exists (never overwritten)");
     }
+    // Written under dest.partial and renamed when whole: a crash never leaves a half-written copy
+    // under the final name (what a .partial holds is never a finished backup: removed here and by open()).
+    const fs::path partial = dest.native() + kPartialBackupSuffix;
+    for (const char* suffix : {"", "-journal"}) (void)::unlink((partial.native() + suffix).c_str());
+    const int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
+    if (fd < 0) return io_error("backup: create " + quote_path(partial), errno);
     ::close(fd);
-    CreatedFile created(dest);
+    CreatedFile created(partial);
     {
-      auto dest_db = sql::open_db(dest.native(), SQLITE_OPEN_READWRITE, "backup: open");
+      auto dest_db = sql::open_db(partial.native(), SQLITE_OPEN_READWRITE, "backup: open");
       if (!dest_db) return std::move(dest_db).error();
-      if (Status ok = copy_database(s.db.get(), dest_db->get(), dest.native(), s.cfg.busy_timeout_ms); !ok) {
+      if (Status ok = copy_database(s.db.get(), dest_db->get(), partial.native(), s.cfg.busy_timeout_ms); !ok) {
         return std::move(ok).error();
       }
       const int rc = sqlite3_close(dest_db->release());
-      if (rc != SQLITE_OK) return sql::error(nullptr, rc, "backup: close", dest.native());
+      if (rc != SQLITE_OK) return sql::error(nullptr, rc, "backup: close", partial.native());
     }
-    if (Status ok = sync_file(dest); !ok) return std::move(ok).error();
+    if (Status ok = sync_file(partial); !ok) return std::move(ok).error();
+    {
+      auto check_db = sql::open_db(partial.native(), SQLITE_OPEN_READONLY, "backup: reopen");
+      if (!check_db) return std::move(check_db).error();
+      if (Status ok = sql::quick_check(check_db->get(), partial.native()); !ok) return std::move(ok).error();
+    }
+    if (::renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, dest.c_str(), RENAME_NOREPLACE) != 0) {
+      if (errno == EEXIST) {
+        return make_error(ErrorCode::kInvalidArgument, "store: backup: " + quote_path(dest) + " already exists (never overwritten)");
+      }
+      return io_error("backup: rename to " + quote_path(dest), errno);
+    }
+    created.release();
     if (Status ok = sync_directory(dest.has_parent_path() ? dest.parent_path() : fs::path(".")); !ok) {
       return std::move(ok).error();
     }
-    {
-      auto check_db = sql::open_db(dest.native(), SQLITE_OPEN_READONLY, "backup: reopen");
-      if (!check_db) return std::move(check_db).error();
-      if (Status ok = sql::quick_check(check_db->get(), dest.native()); !ok) return std::move(ok).error();
-    }
-    std::error_code ec;
     const std::uintmax_t bytes = fs::file_size(dest, ec);
     if (ec) return make_error(ErrorCode::kIo, "store: backup: size of " + quote_path(dest) + ": " + ec.message());
-    created.release();
     return static_cast<std::uint64_t>(bytes);
   });
 }

@@ -202,8 +202,10 @@ class MeasurementStore {
   // (mode 0600; an existing path -> kInvalidArgument, never overwritten; its directory must
   // exist). One backup step under one read snapshot, so the copy is consistent while other
   // connections write (they are not blocked, WAL). The copy is a self-contained rollback-
-  // journal database (no -wal file needed), fsynced, then checked with quick_check on a fresh
-  // connection. On failure `dest` is removed. Returns the bytes of the copy.
+  // journal database (no -wal file needed), written as dest + ".partial", fsynced, checked with
+  // quick_check on a fresh connection, then renamed to `dest` (never replacing a file) and the
+  // directory fsynced: a crash leaves no half-written copy under `dest` (open() removes the
+  // .partial leftovers in backups_dir()). On failure nothing is left. Returns the bytes of the copy.
   // Errors: kInvalidArgument (dest exists), kCorrupt (the copy fails quick_check), kIo.
   Result<std::uint64_t> backup_to(const std::filesystem::path& dest) const;
   // Reads every file referenced by a scan and checks that it exists and that its SHA-256

@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include "storage/measurement_store.h"
@@ -203,6 +205,47 @@ TEST(StoreDurability, TwoStoresInTwoThreads) {
   EXPECT_EQ(*checked, 4 * kScansPerThread);
 }
 
+// Not a test of its own: the other process of the next test (this binary exec'ed again, so that
+// its SQLite starts with no state inherited from the parent, as a fork's would be). Prints the
+// number of users, or -1.
+TEST(StoreDurabilityChild, CountsUsers) {
+  const char* db = std::getenv("FM_STORE_CHILD_DB");
+  if (db == nullptr) GTEST_SKIP() << "run by AnotherProcessClosingTheDatabaseKeepsOurCommitsVisible";
+  test::RawDb raw(db, SQLITE_OPEN_READWRITE);
+  std::printf("users=%lld\n", static_cast<long long>(raw.integer("SELECT count(*) FROM users")));
+}
+
+// The daemon's two stores on one file, then another process (an admin's sqlite3, a backup script)
+// opens the database and closes it. The second store's open must not have dropped this process's
+// POSIX locks (a plain close() of the file does): else that process, seeing no other connection,
+// checkpoints and unlinks the WAL, and what this process commits next goes to the unlinked WAL,
+// invisible to everyone else and lost at a crash. Found by the kill campaign.
+TEST(StoreDurability, AnotherProcessClosingTheDatabaseKeepsOurCommitsVisible) {
+  TempDir dir;
+  auto main_store = test::open_or_fail(test::config_for(dir.path()));
+  ASSERT_TRUE(main_store);
+  ASSERT_TRUE(main_store->add_user(test::sample_user("Amy")));
+  auto worker_store = test::open_or_fail(test::config_for(dir.path()));
+  ASSERT_TRUE(worker_store);
+  const fs::path db = main_store->database_path();
+  const auto users_seen_by_another_process = [&]() -> long long {
+    const std::string cmd = "FM_STORE_CHILD_DB='" + db.string() +
+                            "' /proc/" + std::to_string(::getpid()) +
+                            "/exe --gtest_filter=StoreDurabilityChild.CountsUsers 2>/dev/null";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (p == nullptr) return -2;
+    char line[256];
+    long long n = -1;
+    while (std::fgets(line, sizeof line, p) != nullptr) std::sscanf(line, "users=%lld", &n);
+    ::pclose(p);
+    return n;
+  };
+  EXPECT_EQ(users_seen_by_another_process(), 1);
+  EXPECT_TRUE(fs::exists(db.string() + "-wal")) << "the other process deleted the WAL this process writes to";
+  ASSERT_TRUE(main_store->add_user(test::sample_user("Zed")));
+  EXPECT_EQ(users_seen_by_another_process(), 2) << "a commit of this process is invisible to others";
+}
+
 // backup_to while a second connection keeps writing: the copy is a valid, self-contained
 // database with the data, and a store opened on it (a restore) sees everything.
 TEST(StoreBackup, ConsistentWhileAnotherConnectionWrites) {
@@ -283,6 +326,33 @@ TEST(StoreBackup, RefusesAnExistingDestination) {
   auto nodir = store->backup_to(dir.path() / "no" / "such" / "dir.db");
   ASSERT_FALSE(nodir);
   EXPECT_EQ(nodir.error().code, ErrorCode::kIo);
+}
+
+// A backup cut short by a crash (the kill campaign kills during backups): what it wrote is under
+// <name>.partial, never under the final name; the next backup of that name and the next open
+// remove it.
+TEST(StoreBackup, ACopyCutShortIsNeverUnderTheFinalNameAndIsRemoved) {
+  TempDir dir;
+  fs::path backups;
+  {
+    auto store = test::open_or_fail(test::config_for(dir.path()));
+    ASSERT_TRUE(store);
+    backups = store->backups_dir();
+    ASSERT_TRUE(store->add_user(test::sample_user("Amy")));
+    const fs::path dest = backups / "b1.db";
+    test::write_bytes(dest.string() + ".partial", "SQLite format 3");  // a crash mid-copy
+    auto bytes = store->backup_to(dest);
+    ASSERT_TRUE(bytes) << bytes.error().message;
+    EXPECT_FALSE(fs::exists(dest.string() + ".partial"));
+    EXPECT_EQ(count(dest, "SELECT count(*) FROM users"), 1);
+    test::write_bytes(backups / "b2.db.partial", "half");
+    test::write_bytes(backups / "b2.db.partial-journal", "half");
+  }
+  auto reopened = test::open_or_fail(test::config_for(dir.path()));
+  ASSERT_TRUE(reopened);
+  EXPECT_FALSE(fs::exists(backups / "b2.db.partial"));
+  EXPECT_FALSE(fs::exists(backups / "b2.db.partial-journal"));
+  EXPECT_TRUE(fs::exists(backups / "b1.db"));
 }
 
 }  // namespace
