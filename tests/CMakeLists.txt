@@ -90,7 +90,9 @@ target_compile_definitions(fm_test_storage_files PRIVATE FM_FACE_MODEL_FILE="${P
 fm_add_test(fm_test_store
   SOURCES storage/sha256_test.cpp storage/measurement_store_test.cpp storage/store_durability_test.cpp
           storage/store_open_test.cpp
-  LIBS fm_storage SQLite::SQLite3 LABELS storage)
+  LIBS fm_storage SQLite::SQLite3 LABELS storage
+  QEMU_SKIP "StoreDurability.AnotherProcessClosingTheDatabaseKeepsOurCommitsVisible"
+  QEMU_SKIP_WHY "its other process is this binary exec'ed again, which qemu-user does not run from inside the guest; POSIX locks are the kernel's, not the CPU's")
 fm_add_test(fm_test_sim
   SOURCES sim/simple_head_test.cpp sim/kinect_simulator_test.cpp sim/head_generator_test.cpp
           sim/session_clutter_test.cpp sim/session_allocation_test.cpp sim/implicit_mesher_test.cpp
@@ -183,16 +185,39 @@ if(FM_BUILD_DAEMON)
   # execs it, qemu-user does not run a foreign binary exec'ed from inside the guest by itself).
   if(FM_BUILD_TOOLS)
     string(REPLACE ";" "|" FM_EMULATOR_LIST "${CMAKE_CROSSCOMPILING_EMULATOR}")
+    # The harness (the daemon as a child, clients, the notify listener, the recordings), shared
+    # by the e2e suite and the kill campaign.
+    add_library(fm_test_daemon_harness STATIC daemon/daemon_harness.cpp)
+    target_link_libraries(fm_test_daemon_harness PUBLIC fm_tools_lib nlohmann_json::nlohmann_json PRIVATE fm_warnings)
+    target_compile_definitions(fm_test_daemon_harness PRIVATE
+      FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}")
+    add_dependencies(fm_test_daemon_harness facemorphd)
     fm_add_test(fm_test_daemon_e2e
-      SOURCES daemon/daemon_e2e_test.cpp daemon/daemon_harness.cpp
-      LIBS fm_tools_lib fm_daemon_lib fm_storage fm_test_oni LABELS daemon COST 150
+      SOURCES daemon/daemon_e2e_test.cpp
+      LIBS fm_test_daemon_harness fm_tools_lib fm_daemon_lib fm_storage fm_test_oni LABELS daemon COST 150
       NO_QEMU "ten daemons, five scans: the socket, signals and SQLite are the kernel's and the library's, not the CPU's; fm_test_daemon_board runs one whole scan under qemu")
-    target_compile_definitions(fm_test_daemon_e2e PRIVATE
-      FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}"
+    target_compile_definitions(fm_test_daemon_e2e PRIVATE FM_EMULATOR="${FM_EMULATOR_LIST}"
       FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
       FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
     add_dependencies(fm_test_daemon_e2e facemorphd)
+    # The kill -9 campaign (issue 20 section 1, tests/daemon/kill_campaign.cpp): its short form
+    # here (8 kills), the long one in `make kill-campaign`.
+    add_executable(fm_kill_campaign daemon/kill_campaign.cpp)
+    target_link_libraries(fm_kill_campaign PRIVATE fm_test_daemon_harness fm_storage SQLite::SQLite3 fm_warnings)
+    target_compile_definitions(fm_kill_campaign PRIVATE
+      FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
+      FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
+    add_test(NAME daemon.kill_campaign COMMAND fm_kill_campaign --cycles 8 --seed 1)
+    set_tests_properties(daemon.kill_campaign PROPERTIES LABELS daemon COST 60)
+    if(FM_SANITIZE)
+      set_tests_properties(daemon.kill_campaign PROPERTIES
+        ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/lsan.supp")
+    endif()
+    fm_no_qemu(daemon.kill_campaign NO_QEMU "kills and restarts: the kernel's and SQLite's behaviour, not the CPU's")
+    if(CMAKE_CROSSCOMPILING)
+      set_target_properties(fm_kill_campaign PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
     # The board's binary end to end: enrol, scan, store, history, restart (aarch64 arithmetic
     # through the daemon's own pipeline and database), the one e2e case run under qemu.
     if(CMAKE_CROSSCOMPILING)
