@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <new>
 #include <set>
@@ -248,9 +249,11 @@ void remove_partial_backups(const fs::path& dir) {
   std::error_code ec;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().native();
-    for (const std::string_view suffix : {std::string_view(kPartialBackupSuffix), std::string_view(".partial-journal")}) {
-      if (name.size() > suffix.size() && name.ends_with(suffix)) (void)::unlink(it->path().c_str());
-    }
+    // The copy is in WAL mode until it is converted, so a crash may leave its -wal and -shm too.
+    const std::size_t at = name.rfind(kPartialBackupSuffix);
+    if (at == std::string::npos || at == 0) continue;
+    const std::string_view rest = std::string_view(name).substr(at + std::strlen(kPartialBackupSuffix));
+    if (rest.empty() || rest == "-journal" || rest == "-wal" || rest == "-shm") (void)::unlink(it->path().c_str());
   }
 }
 
@@ -493,7 +496,7 @@ Result<std::uint64_t> MeasurementStore::backup_to(const fs::path& dest) const {
     // Written under dest.partial and renamed when whole: a crash never leaves a half-written copy
     // under the final name (what a .partial holds is never a finished backup: removed here and by open()).
     const fs::path partial = dest.native() + kPartialBackupSuffix;
-    for (const char* suffix : {"", "-journal"}) (void)::unlink((partial.native() + suffix).c_str());
+    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) (void)::unlink((partial.native() + suffix).c_str());
     const int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
     if (fd < 0) return io_error("backup: create " + quote_path(partial), errno);
     ::close(fd);

@@ -347,11 +347,17 @@ TEST(StoreBackup, ACopyCutShortIsNeverUnderTheFinalNameAndIsRemoved) {
     EXPECT_EQ(count(dest, "SELECT count(*) FROM users"), 1);
     test::write_bytes(backups / "b2.db.partial", "half");
     test::write_bytes(backups / "b2.db.partial-journal", "half");
+    test::write_bytes(backups / "b3.db.partial-wal", "half");  // the copy is in WAL mode until converted
+    test::write_bytes(backups / "b3.db.partial-shm", "half");
+    test::write_bytes(backups / "keep.partial.db", "not ours to remove");
   }
   auto reopened = test::open_or_fail(test::config_for(dir.path()));
   ASSERT_TRUE(reopened);
   EXPECT_FALSE(fs::exists(backups / "b2.db.partial"));
   EXPECT_FALSE(fs::exists(backups / "b2.db.partial-journal"));
+  EXPECT_FALSE(fs::exists(backups / "b3.db.partial-wal"));
+  EXPECT_FALSE(fs::exists(backups / "b3.db.partial-shm"));
+  EXPECT_TRUE(fs::exists(backups / "keep.partial.db"));
   EXPECT_TRUE(fs::exists(backups / "b1.db"));
 }
 
