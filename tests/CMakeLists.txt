@@ -89,7 +89,7 @@ target_compile_definitions(fm_test_storage_files PRIVATE FM_FACE_MODEL_FILE="${P
 # directly, to build databases at older schema versions and to inspect them).
 fm_add_test(fm_test_store
   SOURCES storage/sha256_test.cpp storage/measurement_store_test.cpp storage/store_durability_test.cpp
-          storage/store_open_test.cpp
+          storage/store_open_test.cpp storage/power_loss_test.cpp storage/crash_vfs.cpp
   LIBS fm_storage SQLite::SQLite3 LABELS storage
   QEMU_SKIP "StoreDurability.AnotherProcessClosingTheDatabaseKeepsOurCommitsVisible"
   QEMU_SKIP_WHY "its other process is this binary exec'ed again, which qemu-user does not run from inside the guest; POSIX locks are the kernel's, not the CPU's")
