@@ -27,9 +27,10 @@ struct DaemonConfig {
   std::string socket_group = "facemorph";             // group of the socket file ("" = the daemon's)
   std::string user_group = "facemorph";               // may enrol and scan; sees only the users it owns
   std::string admin_group = "facemorph-admin";        // may do everything (so may root)
-  int max_clients = 32;
+  int max_clients = 64;                                // x client_output_limit_bytes: the clients' worst-case memory
   double client_idle_timeout_s = 300.0;
-  std::uint32_t client_output_limit_bytes = 4u << 20;  // a client that reads slower is disconnected
+  double client_request_timeout_s = 10.0;             // a request line started must end this soon
+  std::uint32_t client_output_limit_bytes = 2u << 20;  // a client that reads slower is disconnected
   int scan_frames = 150;                               // frames from the first fused one: the protocol's turn, 5 s
   double head_wait_s = 20.0;                           // no head fused this long after scan.start: timeout
   double sensor_timeout_s = 2.0;                       // no frame this long while capturing: sensor lost

@@ -261,6 +261,7 @@ void Service::on_client(int fd, std::uint32_t events) {
       const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
       if (n > 0) {
         c.last_activity = Clock::now();
+        if (c.in.empty()) c.line_started = c.last_activity;
         c.in.append(buf, static_cast<std::size_t>(n));
         std::size_t start = 0;
         for (;;) {
@@ -271,6 +272,7 @@ void Service::on_client(int fd, std::uint32_t events) {
           start = nl + 1;
         }
         c.in.erase(0, start);
+        if (start > 0 && !c.in.empty()) c.line_started = c.last_activity;  // the next request began in this read
         if (c.in.size() > proto::kMaxLineBytes) {
           send(c, proto::error_reply(nullptr, Code::kTooLarge,
                                      "request longer than " + std::to_string(proto::kMaxLineBytes) + " bytes; closing"));
@@ -381,10 +383,18 @@ void Service::on_housekeeping() {
   (void)housekeeping_->consume();
   const auto now = Clock::now();
   std::vector<int> idle;
+  int slow = 0;
   for (const auto& [fd, c] : clients_) {
     const double idle_s = std::chrono::duration<double>(now - c.last_activity).count();
-    if (!c.subscribed && idle_s > cfg_.client_idle_timeout_s) idle.push_back(fd);
+    const double line_s = std::chrono::duration<double>(now - c.line_started).count();
+    if (!c.subscribed && idle_s > cfg_.client_idle_timeout_s) {
+      idle.push_back(fd);
+    } else if (!c.in.empty() && line_s > cfg_.client_request_timeout_s) {
+      idle.push_back(fd);  // a request trickling in (a byte a second) would hold its slot for ever
+      ++slow;
+    }
   }
+  if (slow > 0) log(LogLevel::kNotice, "closed %d client(s) whose request did not end within %.0f s", slow, cfg_.client_request_timeout_s);
   for (const int fd : idle) close_client(fd);
 }
 

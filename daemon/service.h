@@ -76,6 +76,7 @@ class Service {
     Role role = Role::kNone;
     std::string in, out;
     std::chrono::steady_clock::time_point last_activity;
+    std::chrono::steady_clock::time_point line_started;  // when `in` (a request not yet ended) began
     bool subscribed = false;
   };
   struct ActiveScan {
