@@ -22,6 +22,7 @@ CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libopen
 CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
 
 .PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean \
+        kill-campaign kill-campaign-asan load-campaign load-campaign-asan \
         package-deps package package-test
 
 # Debian packages (issue 18, packaging/): dpkg-dev's tools, lintian; the clean-root test
@@ -105,6 +106,21 @@ cross-test: cross-build
 	cd $(CROSS_DIR) && ctest --output-on-failure --no-tests=error -j$(JOBS) -LE no-qemu
 
 test: test-host test-asan cross-test
+
+# The reliability campaigns (issue 20, docs/PROMISES.md): their long forms; make test runs short ones.
+CYCLES    ?= 200
+KILL_SEED ?= 1
+kill-campaign: build
+	$(BUILD_DIR)/tests/fm_kill_campaign --cycles $(CYCLES) --seed $(KILL_SEED)
+kill-campaign-asan: build-asan
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp $(ASAN_DIR)/tests/fm_kill_campaign --cycles $(CYCLES) --seed $(KILL_SEED)
+CLIENTS  ?= 50
+SCANS    ?= 5
+CONNECTS ?= 10000
+load-campaign: build
+	$(BUILD_DIR)/tests/fm_load_campaign --clients $(CLIENTS) --scans $(SCANS) --connects $(CONNECTS) --latency-goal-ms 50
+load-campaign-asan: build-asan
+	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp $(ASAN_DIR)/tests/fm_load_campaign --clients $(CLIENTS) --scans $(SCANS) --connects $(CONNECTS)
 
 bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features
