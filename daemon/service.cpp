@@ -303,11 +303,18 @@ void Service::handle_line(Client& c, std::string_view line) {
   }
   const proto::Request& r = std::get<proto::Request>(parsed);
   if (c.role == Role::kNone) {
-    send(c, proto::error_reply(r.id, Code::kForbidden,
+    send(c, refuse(c, r,
                                "uid " + std::to_string(c.uid) + " is in neither group " + cfg_.user_group + " nor " + cfg_.admin_group));
     return;
   }
   send(c, handle(c, r));
+}
+
+// A forbidden request: logged with who asked and for which op, never with the request's
+// parameters (names, values: the requester's data, or someone else's).
+std::string Service::refuse(const Client& c, const proto::Request& r, const std::string& why) {
+  log(LogLevel::kNotice, "refused: uid %u asked for %s (%s)", static_cast<unsigned>(c.uid), proto::op_name(r.op), why.c_str());
+  return proto::error_reply(r.id, Code::kForbidden, why);
 }
 
 std::string Service::handle(Client& c, const proto::Request& r) {
@@ -747,7 +754,7 @@ std::string Service::op_user_add(const Client& c, const proto::Request& r) {
   u.display_name = *r.name;
   u.owner_uid = c.uid;
   if (r.owner_uid) {
-    if (c.role != Role::kAdmin) return proto::error_reply(r.id, Code::kForbidden, "only an admin may enrol a user for someone else");
+    if (c.role != Role::kAdmin) return refuse(c, r, "only an admin may enrol a user for someone else");
     u.owner_uid = static_cast<std::uint32_t>(*r.owner_uid);
   }
   u.sex = r.sex;
@@ -777,7 +784,7 @@ std::string Service::op_user_get(const Client& c, const proto::Request& r) {
 }
 
 std::string Service::op_user_delete(const Client& c, const proto::Request& r) {
-  if (c.role != Role::kAdmin) return proto::error_reply(r.id, Code::kForbidden, "only an admin may delete a user");
+  if (c.role != Role::kAdmin) return refuse(c, r, "only an admin may delete a user");
   auto u = visible_user(c, *r.user);
   if (!u) return proto::error_reply(r.id, code_for(u.error()), u.error().message);
   if (scan_ && scan_->job.user == u->id) return proto::error_reply(r.id, Code::kBusy, "the user is being scanned");
@@ -836,7 +843,7 @@ std::string Service::op_scan_start(const Client& c, const proto::Request& r) {
 std::string Service::op_scan_cancel(const Client& c, const proto::Request& r) {
   if (!scan_) return proto::ok_reply(r.id, ojson{{"cancelled", false}});
   if (c.role != Role::kAdmin && c.uid != scan_->started_by) {
-    return proto::error_reply(r.id, Code::kForbidden, "only who started the scan, or an admin, may cancel it");
+    return refuse(c, r, "only who started the scan, or an admin, may cancel it");
   }
   const std::int64_t attempt = scan_->job.attempt;
   end_scan_source();
@@ -883,7 +890,7 @@ std::string Service::op_reference_add(const Client& c, const proto::Request& r) 
 }
 
 std::string Service::op_backup(const Client& c, const proto::Request& r) {
-  if (c.role != Role::kAdmin) return proto::error_reply(r.id, Code::kForbidden, "only an admin may back up the database");
+  if (c.role != Role::kAdmin) return refuse(c, r, "only an admin may back up the database");
   const std::int64_t now = unix_ms_now();
   std::string stamp = iso_time(now);
   std::replace(stamp.begin(), stamp.end(), ':', '-');

@@ -96,6 +96,7 @@ class Service {
   void on_client(int fd, std::uint32_t events);
   void handle_line(Client& c, std::string_view line);
   std::string handle(Client& c, const proto::Request& r);
+  std::string refuse(const Client& c, const proto::Request& r, const std::string& why);
   void send(Client& c, std::string_view bytes);
   void flush(Client& c);
   void close_client(int fd);

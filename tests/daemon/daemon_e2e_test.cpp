@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -403,6 +404,109 @@ TEST(Daemon, PeersSeeAndDoOnlyWhatTheirGroupsAllow) {
   Client root(sock);
   EXPECT_EQ(root.call("user.list")["users"].size(), 1u);
   EXPECT_EQ(root.call("user.list")["users"][0]["owner_uid"], 5001);
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+// The whole credential matrix (issue 20 section 4; docs/PROMISES.md "Who may do what"): every
+// operation from root, an admin-group member, a user-group member owning a user, one owning none
+// and an unrelated uid, each a child process with its own uid and groups; the reply codes exactly
+// the documented ones, and each refusal logged with uid and op but none of the request's content.
+TEST(Daemon, TheCredentialMatrixIsExactlyTheDocumentedOne) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to run clients as other uids";
+  TempDir dir;
+  ::chmod(dir.path().c_str(), 0755);
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody_long));
+  o.settings.push_back("socket_mode=0666");
+  o.settings.push_back("head_wait_s=30");  // scans started here wait for a head until cancelled
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  const fs::path sock = o.socket;
+  constexpr gid_t kUsers = 4242, kAdmins = 4343;
+  constexpr uid_t kOwner = 5001, kOther = 5002, kStranger = 5003, kAdmin = 5004;
+  Client root(sock);
+  const long long a1 = root.call("user.add", {{"name", "A1"}, {"owner_uid", kOwner}})["user_id"];
+  const long long r1 = root.call("user.add", {{"name", "R1"}})["user_id"];
+  // One attempt of A1's on record (scan.get): started and cancelled.
+  ASSERT_TRUE(root.call("scan.start", {{"user", a1}}).value("ok", false));
+  ASSERT_TRUE(root.call("scan.cancel").value("ok", false));
+  const auto wait_idle = [&] {
+    for (int i = 0; i < 500; ++i) {
+      if (root.call("status")["state"] == "idle") return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  };
+  ASSERT_TRUE(wait_idle());
+  const json attempts = root.call("history", {{"user", a1}, {"attempts", true}});
+  ASSERT_EQ(attempts["scans"].size(), 1u) << attempts.dump();
+  const long long a1_scan = attempts["scans"][0]["id"];
+
+  struct Peer {
+    const char* who;
+    uid_t uid;
+    std::vector<gid_t> groups;
+  };
+  const std::vector<Peer> peers = {{"root", 0, {0}}, {"admin", kAdmin, {kAdmins}}, {"owner", kOwner, {kUsers}},
+                                   {"other", kOther, {kUsers}}, {"stranger", kStranger, {}}};
+  // op -> expected code per peer (root, admin, owner, other, stranger).
+  struct Row {
+    std::string op;
+    std::array<const char*, 5> expect;
+  };
+  const std::vector<Row> rows = {
+      {"status", {"ok", "ok", "ok", "ok", "forbidden"}},
+      {"subscribe", {"ok", "ok", "ok", "ok", "forbidden"}},
+      {"user.list", {"ok", "ok", "ok", "ok", "forbidden"}},
+      {"user.get", {"ok", "ok", "ok", "not_found", "forbidden"}},
+      {"history", {"ok", "ok", "ok", "not_found", "forbidden"}},
+      {"scan.get", {"ok", "ok", "ok", "not_found", "forbidden"}},
+      {"reference.add", {"ok", "ok", "ok", "not_found", "forbidden"}},
+      {"user.add", {"ok", "ok", "ok", "ok", "forbidden"}},
+      {"user.add for another uid", {"ok", "ok", "forbidden", "forbidden", "forbidden"}},
+      {"scan.start (then its own cancel)", {"ok", "ok", "ok", "not_found", "forbidden"}},
+      {"scan.cancel of root's scan", {"ok", "ok", "forbidden", "forbidden", "forbidden"}},
+      {"user.delete", {"ok", "ok", "forbidden", "forbidden", "forbidden"}},
+      {"backup", {"ok", "ok", "forbidden", "forbidden", "forbidden"}},
+  };
+  const auto code_of = [](const json& r) { return r.value("ok", false) ? std::string("ok") : r["error"].value("code", std::string("?")); };
+  for (std::size_t p = 0; p < peers.size(); ++p) {
+    const Peer& peer = peers[p];
+    for (const Row& row : rows) {
+      // Per peer and op: a fresh victim for user.delete, root's scan for scan.cancel.
+      long long victim = 0;
+      if (row.op == "user.delete") victim = root.call("user.add", {{"name", "V-" + std::string(peer.who)}, {"owner_uid", kOwner}})["user_id"];
+      if (row.op == "scan.cancel of root's scan") {
+        ASSERT_TRUE(root.call("scan.start", {{"user", r1}}).value("ok", false));
+      }
+      const std::string got = as_peer(peer.uid, peer.groups, [&]() -> std::string {
+        Client c(sock);
+        json r;
+        if (row.op == "status" || row.op == "subscribe" || row.op == "user.list" || row.op == "backup") r = c.call(row.op);
+        else if (row.op == "user.get" || row.op == "history") r = c.call(row.op, {{"user", a1}});
+        else if (row.op == "scan.get") r = c.call(row.op, {{"scan", a1_scan}});
+        else if (row.op == "reference.add") r = c.call(row.op, {{"user", a1}, {"kind", "weight"}, {"value", 71.5}, {"unit", "kg"}});
+        else if (row.op == "user.add") r = c.call(row.op, {{"name", "Secret-Name-" + std::string(peer.who)}});
+        else if (row.op == "user.add for another uid") r = c.call("user.add", {{"name", "Secret-For-" + std::string(peer.who)}, {"owner_uid", 4242}});
+        else if (row.op == "scan.start (then its own cancel)") {
+          r = c.call("scan.start", {{"user", a1}});
+          if (r.value("ok", false) && code_of(c.call("scan.cancel")) != "ok") return "its own cancel failed";
+        } else if (row.op == "scan.cancel of root's scan") r = c.call("scan.cancel");
+        else if (row.op == "user.delete") r = c.call(row.op, {{"user", victim}});
+        return code_of(r);
+      });
+      EXPECT_EQ(got, row.expect[p]) << row.op << " from " << peer.who;
+      if (row.op == "scan.cancel of root's scan") (void)root.call("scan.cancel");
+      ASSERT_TRUE(wait_idle()) << row.op << " from " << peer.who;
+    }
+  }
+  // The owner sees A1 (and its delete victims), the other user sees nobody.
+  EXPECT_EQ(as_peer(kOther, {kUsers}, [&] { Client c(sock); return std::to_string(c.call("user.list")["users"].size()); }), "1")
+      << "the other user sees only the user it enrolled itself";
+  // Refusals are logged with uid and op, never with the request's content.
+  const std::string log = d.log();
+  EXPECT_NE(log.find("refused: uid 5003 asked for status"), std::string::npos) << log;
+  EXPECT_NE(log.find("refused: uid 5001 asked for backup"), std::string::npos) << log;
+  EXPECT_EQ(log.find("Secret-For"), std::string::npos) << "a refused request's content is in the log";
   EXPECT_EQ(d.terminate(T(30)), 0);
 }
 
