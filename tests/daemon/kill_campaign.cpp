@@ -18,7 +18,9 @@
 // prints one line per violation and a summary (cycles, kills by phase, orphans seen and removed,
 // acknowledged operations checked); exit status 0 only when no violation was seen. The short form
 // runs in `make test`; `make kill-campaign` runs the long one (200 cycles).
+#include <poll.h>
 #include <signal.h>
+#include <sys/inotify.h>
 #include <sqlite3.h>
 #include <unistd.h>
 
@@ -268,7 +270,7 @@ class Killer {
 bool ok(const json& r) { return r.value("ok", false); }
 
 struct Stats {
-  std::map<std::string, int> kills_by_phase;
+  std::map<std::string, int> kills_by_phase, kills_by_mode;
   int orphans_seen = 0, cycles_with_orphans = 0, orphans_left_after_restart = 0;
   int acked_users = 0, acked_deletes = 0, acked_refs = 0, acked_scans = 0, acked_backups = 0, scans_refused = 0;
 };
@@ -316,11 +318,39 @@ int run(int cycles, unsigned seed, bool keep) {
     }
     // Cycle 0 only measures a scan (no kill); then each cycle picks when to kill.
     Killer killer(d.pid());
-    enum class Mode { kAnytime, kScanEnd, kBackup } mode = Mode::kAnytime;
+    // kFiles: killed 0-5 ms after the first file of a stored scan appears in files/ (inotify), i.e.
+    // while the files are written or between them and the commit.
+    enum class Mode { kAnytime, kScanEnd, kFiles, kBackup } mode = Mode::kAnytime;
     if (cycle > 0) {
       const double u = uniform(0, 1);
-      mode = u < 0.4 ? Mode::kAnytime : u < 0.8 ? Mode::kScanEnd : Mode::kBackup;
+      mode = u < 0.35 ? Mode::kAnytime : u < 0.5 ? Mode::kScanEnd : u < 0.8 ? Mode::kFiles : Mode::kBackup;
     }
+    std::atomic<bool> watching{mode == Mode::kFiles};
+    const double files_delay_s = uniform(0.0, 0.005);
+    std::thread watcher([&] {
+      if (!watching) return;
+      const int in = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
+      if (in < 0 || ::inotify_add_watch(in, (o.state_dir / "files").c_str(), IN_CREATE | IN_MOVED_TO) < 0) {
+        v.add("inotify on files/ failed");
+        return;
+      }
+      while (watching) {
+        pollfd p{in, POLLIN, 0};
+        if (::poll(&p, 1, 50) > 0) {
+          killer.at(Clock::now() + seconds(files_delay_s));
+          break;
+        }
+      }
+      ::close(in);
+    });
+    struct StopWatching {
+      std::atomic<bool>& flag;
+      std::thread& t;
+      ~StopWatching() {
+        flag = false;
+        t.join();
+      }
+    } stop_watching{watching, watcher};
     std::string state = "idle", in_flight;
     auto call = [&](Client& c, const std::string& op, const json& params) {
       in_flight = op;
@@ -416,6 +446,8 @@ int run(int cycles, unsigned seed, bool keep) {
       ++st.kills_by_phase["late (after the cycle's work)"];
     } else {
       ++st.kills_by_phase[in_flight.empty() ? state : state + ", " + in_flight + " in flight"];
+      ++st.kills_by_mode[mode == Mode::kAnytime ? "at a random time of the scan" : mode == Mode::kScanEnd ? "around the scan's end"
+                         : mode == Mode::kFiles ? "0-5 ms after a scan's first file appeared" : "0-30 ms into a backup"];
     }
     (void)d.wait_exit(T(10));
     if (std::getenv("FM_DEBUG_COPY")) fs::copy(o.state_dir, dir.path() / ("copy" + std::to_string(cycle)), fs::copy_options::recursive);
@@ -427,6 +459,8 @@ int run(int cycles, unsigned seed, bool keep) {
   std::printf("\n%d kill cycles, %d violations\n", cycles, v.count);
   std::printf("kills by phase (the daemon's state as the clients last saw it):\n");
   for (const auto& [phase, n] : st.kills_by_phase) std::printf("  %4d  %s\n", n, phase.c_str());
+  std::printf("kills by plan:\n");
+  for (const auto& [m, n] : st.kills_by_mode) std::printf("  %4d  %s\n", n, m.c_str());
   std::printf("orphan files after a kill: %d in %d cycles; left after the restart: %d\n", st.orphans_seen,
               st.cycles_with_orphans, st.orphans_left_after_restart);
   std::printf("acknowledged and checked after every later kill: %d users added, %d deleted, %d references, "
