@@ -411,7 +411,11 @@ void Service::on_watchdog() {
   if (heartbeat_seen_) {
     notifier_.notify("WATCHDOG=1");
     heartbeat_seen_ = false;
+    worker_silent_logged_ = false;
     (void)worker_.ping();
+  } else if (!worker_silent_logged_) {
+    worker_silent_logged_ = true;
+    log(LogLevel::kError, "the scan worker does not answer: the watchdog is no longer fed (systemd restarts the daemon)");
   }
 }
 

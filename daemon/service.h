@@ -160,6 +160,7 @@ class Service {
   std::optional<ActiveScan> scan_;
   std::int64_t next_attempt_ = 1;
   bool heartbeat_seen_ = true;
+  bool worker_silent_logged_ = false;
   bool stopping_ = false;
   std::chrono::steady_clock::time_point started_;
   std::uint64_t frames_dropped_total_ = 0, scans_finished_ = 0, clients_refused_ = 0;

@@ -1,6 +1,7 @@
 #include "daemon/worker.h"
 
 #include <malloc.h>
+#include <pthread.h>
 
 #include <chrono>
 
@@ -103,6 +104,7 @@ bool Worker::poll(WorkerEvent& out) {
 bool Worker::stopping() const noexcept { return stop_requested_.load(std::memory_order_acquire); }
 
 void Worker::run() {
+  (void)::pthread_setname_np(::pthread_self(), "fm-worker");  // ps, top, gdb and the hang test find it
   for (;;) {
     Command c = commands_.pop();
     heartbeat_.fetch_add(1, std::memory_order_relaxed);

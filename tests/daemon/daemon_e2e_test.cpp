@@ -3,6 +3,7 @@
 // must equal what the shared pipeline gives in-process on the same recording.
 #include <grp.h>
 #include <signal.h>
+#include <sys/ptrace.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -507,6 +508,47 @@ TEST(Daemon, TheCredentialMatrixIsExactlyTheDocumentedOne) {
   EXPECT_NE(log.find("refused: uid 5003 asked for status"), std::string::npos) << log;
   EXPECT_NE(log.find("refused: uid 5001 asked for backup"), std::string::npos) << log;
   EXPECT_EQ(log.find("Secret-For"), std::string::npos) << "a refused request's content is in the log";
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+// The daemon's thread named `name` (its comm), or -1.
+pid_t thread_named(pid_t pid, const std::string& name) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream f(e.path() / "comm");
+    std::string comm;
+    std::getline(f, comm);
+    if (comm == name) return static_cast<pid_t>(std::stol(e.path().filename().string()));
+  }
+  return -1;
+}
+
+// A hung pipeline (issue 20 section 2): the scan worker thread alone is stopped from outside
+// (ptrace: PTRACE_SEIZE + PTRACE_INTERRUPT stop one thread, SIGSTOP would stop the process). The
+// event loop still answers on the socket, but WATCHDOG=1 stops (systemd then restarts the daemon,
+// WatchdogSec in the unit) and the log says why; the worker let go, the pings resume.
+TEST(Daemon, AHungWorkerStopsTheWatchdogWhileTheSocketStillAnswers) {
+  TempDir dir;
+  NotifyListener notify(dir.path() / "notify.sock");
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.env["WATCHDOG_USEC"] = "400000";  // a ping every 200 ms
+  Daemon d(o, &notify);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  ASSERT_TRUE(notify.wait_for("WATCHDOG=1", T(5)));
+  const pid_t worker = thread_named(d.pid(), "fm-worker");
+  ASSERT_GT(worker, 0) << "no thread named fm-worker";
+  if (::ptrace(PTRACE_SEIZE, worker, nullptr, nullptr) != 0) GTEST_SKIP() << "ptrace is not allowed here: " << std::strerror(errno);
+  ASSERT_EQ(::ptrace(PTRACE_INTERRUPT, worker, nullptr, nullptr), 0) << std::strerror(errno);
+  int st = 0;
+  ASSERT_EQ(::waitpid(worker, &st, __WALL), worker);
+  (void)notify.wait_for("NEVER=1", 0.5);  // reads what is queued: a ping answered before the stop may still come
+  notify.clear();
+  EXPECT_FALSE(notify.wait_for("WATCHDOG=1", 1.5)) << "the watchdog is fed while the worker is stopped";
+  Client c(o.socket);
+  EXPECT_TRUE(c.call("status", json::object(), T(5)).value("ok", false)) << "the event loop must still answer";
+  EXPECT_NE(d.log().find("the scan worker does not answer"), std::string::npos) << d.log();
+  ASSERT_EQ(::ptrace(PTRACE_DETACH, worker, nullptr, nullptr), 0) << std::strerror(errno);
+  EXPECT_TRUE(notify.wait_for("WATCHDOG=1", T(5))) << "the pings resume once the worker runs";
   EXPECT_EQ(d.terminate(T(30)), 0);
 }
 
