@@ -30,6 +30,7 @@ struct DaemonConfig {
   int max_clients = 64;                                // x client_output_limit_bytes: the clients' worst-case memory
   double client_idle_timeout_s = 300.0;
   double client_request_timeout_s = 10.0;             // a request line started must end this soon
+  int state_min_free_mb = 64;                          // less free in state_dir: no new scan (status says so)
   std::uint32_t client_output_limit_bytes = 2u << 20;  // a client that reads slower is disconnected
   int scan_frames = 150;                               // frames from the first fused one: the protocol's turn, 5 s
   double head_wait_s = 20.0;                           // no head fused this long after scan.start: timeout

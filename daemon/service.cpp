@@ -2,6 +2,7 @@
 
 #include <sys/epoll.h>
 #include <sys/socket.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -744,6 +745,10 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
   j["scans_finished"] = scans_finished_;
   j["frames_dropped_total"] = frames_dropped_total_;
   j["memory"] = {{"vm_rss_kib", mem.rss_kib}, {"vm_hwm_kib", mem.hwm_kib}};
+  const std::int64_t free = state_free_bytes();
+  j["storage"] = {{"free_bytes", free},
+                  {"min_free_bytes", static_cast<std::int64_t>(cfg_.state_min_free_mb) * 1024 * 1024},
+                  {"low", state_space_low(free)}};
   j["clients"] = clients_.size();
   j["clients_refused"] = clients_refused_;
   j["log_suppressed"] = log_suppressed_total();
@@ -798,9 +803,25 @@ std::string Service::op_user_delete(const Client& c, const proto::Request& r) {
   return proto::ok_reply(r.id, ojson{{"deleted", *d}, {"user_id", u->id.value}});
 }
 
+// Free bytes in the state directory (statvfs: what an unprivileged writer may use); -1 if unknown.
+std::int64_t Service::state_free_bytes() const {
+  struct statvfs v {};
+  if (::statvfs(cfg_.state_dir.c_str(), &v) != 0) return -1;
+  return static_cast<std::int64_t>(v.f_bavail) * static_cast<std::int64_t>(v.f_frsize);
+}
+
+bool Service::state_space_low(std::int64_t free_bytes) const {
+  return free_bytes >= 0 && free_bytes < static_cast<std::int64_t>(cfg_.state_min_free_mb) * 1024 * 1024;
+}
+
 std::string Service::op_scan_start(const Client& c, const proto::Request& r) {
   auto u = visible_user(c, *r.user);
   if (!u) return proto::error_reply(r.id, code_for(u.error()), u.error().message);
+  if (const std::int64_t free = state_free_bytes(); state_space_low(free)) {
+    return proto::error_reply(r.id, Code::kStorage,
+                              "the state directory has " + std::to_string(free >> 20) + " MiB free, less than state_min_free_mb (" +
+                                  std::to_string(cfg_.state_min_free_mb) + "): no new scan until space is freed");
+  }
   if (stopping_) return proto::error_reply(r.id, Code::kBusy, "the daemon is stopping");
   if (scan_ || state_ != State::kIdle) return proto::error_reply(r.id, Code::kBusy, std::string("a scan is in progress (") + state_name(state_) + ")");
   if (static_cast<int>(free_slots_.size()) != ring_.slots()) {

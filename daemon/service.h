@@ -97,6 +97,8 @@ class Service {
   void handle_line(Client& c, std::string_view line);
   std::string handle(Client& c, const proto::Request& r);
   std::string refuse(const Client& c, const proto::Request& r, const std::string& why);
+  std::int64_t state_free_bytes() const;
+  bool state_space_low(std::int64_t free_bytes) const;
   void send(Client& c, std::string_view bytes);
   void flush(Client& c);
   void close_client(int fd);

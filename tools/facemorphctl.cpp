@@ -301,6 +301,11 @@ int main(int argc, char** argv) {
                     b["sensor"].value("spec", std::string()).c_str(), b["sensor"].value("model", std::string()).c_str(),
                     b.value("scans_finished", 0LL), b.value("frames_dropped_total", 0LL), b["memory"].value("vm_rss_kib", 0LL),
                     b["memory"].value("vm_hwm_kib", 0LL));
+        if (b.contains("storage") && b["storage"].is_object()) {
+          const json& st = b["storage"];
+          std::printf("storage   %lld MiB free%s\n", st.value("free_bytes", 0LL) >> 20,
+                      st.value("low", false) ? " (LOW: below state_min_free_mb, no new scans)" : "");
+        }
       }
     } else if (users->parsed()) {
       const auto m = ok_or_die(conn.call(Op::kUserList, json::object()));

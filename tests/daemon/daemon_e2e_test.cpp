@@ -511,6 +511,35 @@ TEST(Daemon, TheCredentialMatrixIsExactlyTheDocumentedOne) {
   EXPECT_EQ(d.terminate(T(30)), 0);
 }
 
+// The state directory nearly full (issue 20 section 2), shown by asking for more free space than
+// the disk has: status says so and scan.start is refused with a reason, before a write can fail;
+// reads and enrolment go on.
+TEST(Daemon, ALowStateDirectoryRefusesNewScansAndStatusSaysSo) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.settings.push_back("state_min_free_mb=1073741824");  // 1 PiB: more than any disk here
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  ASSERT_TRUE(st.value("ok", false)) << st.dump();
+  EXPECT_TRUE(st["storage"]["low"].get<bool>()) << st.dump();
+  EXPECT_GT(st["storage"]["free_bytes"].get<long long>(), 0);
+  const long long u = c.call("user.add", {{"name", "Lo"}})["user_id"];
+  const json r = c.call("scan.start", {{"user", u}});
+  EXPECT_EQ(r["error"]["code"], "storage") << r.dump();
+  EXPECT_NE(r["error"].value("message", std::string()).find("state_min_free_mb"), std::string::npos) << r.dump();
+  EXPECT_TRUE(c.call("history", {{"user", u}}).value("ok", false));
+  EXPECT_EQ(d.terminate(T(30)), 0);
+  // With the default the same directory is not low.
+  DaemonOptions o2 = with_models(test_daemon(dir.path(), recordings().nobody));
+  Daemon d2(o2);
+  ASSERT_TRUE(d2.wait_ready(T(30))) << d2.log();
+  Client c2(o2.socket);
+  EXPECT_FALSE(c2.call("status")["storage"]["low"].get<bool>());
+  EXPECT_EQ(d2.terminate(T(30)), 0);
+}
+
 // The daemon's thread named `name` (its comm), or -1.
 pid_t thread_named(pid_t pid, const std::string& name) {
   std::error_code ec;
