@@ -540,6 +540,86 @@ TEST(Daemon, ALowStateDirectoryRefusesNewScansAndStatusSaysSo) {
   EXPECT_EQ(d2.terminate(T(30)), 0);
 }
 
+// Sensor faults through the replayed sensor (issue 20 section 2): frames all zero, all invalid
+// (2047), noise, of the wrong size, and time stamps running backwards. Each scan ends with a
+// reason and nothing is stored from it; the daemon serves on.
+TEST(Daemon, BadFramesEndEachScanWithAReasonAndNothingStored) {
+  TempDir dir;
+  const fs::path root = dir.path() / "faults";
+  const auto write_frames = [&](const std::string& name, int frames, const std::function<std::uint16_t(std::size_t, int)>& px) {
+    RecordingSidecar sc;
+    auto w = FakenectWriter::create(root / name, sc);
+    ASSERT_TRUE(w) << w.error().message;
+    std::vector<std::uint16_t> raw(static_cast<std::size_t>(sc.intrinsics.width * sc.intrinsics.height));
+    for (int i = 0; i < frames; ++i) {
+      for (std::size_t k = 0; k < raw.size(); ++k) raw[k] = px(k, i);
+      ASSERT_TRUE(w->write_depth(raw, i / 30.0, static_cast<std::uint32_t>(i) * 2000000u));
+    }
+    ASSERT_TRUE(w->finish());
+  };
+  write_frames("1-zeros", 30, [](std::size_t, int) { return std::uint16_t{0}; });
+  write_frames("2-invalid", 30, [](std::size_t, int) { return std::uint16_t{2047}; });
+  write_frames("3-noise", 30, [](std::size_t k, int i) { return static_cast<std::uint16_t>((k * 2654435761u + static_cast<std::size_t>(i) * 40503u) % 2048u); });
+  {  // 4: the person's frames rewritten 320x240 (the wrong size for the sensor's intrinsics)
+    const fs::path src = recordings().person, dst = root / "4-wrong-size";
+    fs::create_directories(dst);
+    fs::copy_file(src / "facemorph.json", dst / "facemorph.json");
+    std::ofstream index(dst / "INDEX.txt");
+    std::ifstream in(src / "INDEX.txt");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] != 'd') continue;
+      std::ofstream(dst / line, std::ios::binary) << "P5 320 240 65535\n" << std::string(320 * 240 * 2, '\x01');
+      index << line << "\n";
+    }
+  }
+  {  // 5: the person's frames with time stamps running backwards
+    const fs::path src = recordings().person, dst = root / "5-backwards";
+    fs::create_directories(dst);
+    fs::copy_file(src / "facemorph.json", dst / "facemorph.json");
+    std::ifstream in(src / "INDEX.txt");
+    std::vector<std::string> frames;
+    std::string line;
+    while (std::getline(in, line)) {
+      if (!line.empty() && line[0] == 'd') frames.push_back(line);
+    }
+    std::ofstream index(dst / "INDEX.txt");
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      char name[96];
+      std::snprintf(name, sizeof name, "d-%f-%u.pgm", 10.0 - static_cast<double>(i) / 30.0, static_cast<unsigned>(frames.size() - i) * 2000000u);
+      fs::create_hard_link(src / frames[i], dst / name);
+      index << name << "\n";
+    }
+  }
+  DaemonOptions o = with_models(test_daemon(dir.path(), root));
+  o.settings.push_back("head_wait_s=2");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Faulty"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  std::size_t started = 0;
+  for (const char* which : {"zeros", "invalid", "noise", "wrong size", "backwards"}) {
+    const json r = c.call("scan.start", {{"user", u}});
+    if (!r.value("ok", false)) {  // a recording with no usable frame at all is refused at the start
+      EXPECT_EQ(r["error"]["code"], "no_sensor") << which << ": " << r.dump();
+      EXPECT_NE(r["error"].value("message", std::string()).find("no usable depth frame"), std::string::npos) << r.dump();
+      continue;
+    }
+    ++started;
+    auto ev = c.event("scan", T(120));
+    ASSERT_TRUE(ev.has_value()) << which << ": " << d.log();
+    EXPECT_NE((*ev)["outcome"], "stored") << which << ": " << ev->dump();
+    EXPECT_FALSE((*ev).value("reason", std::string()).empty()) << which << ": " << ev->dump();
+    std::printf("  %-10s -> %s: %s\n", which, (*ev)["outcome"].get<std::string>().c_str(), (*ev).value("reason", std::string()).c_str());
+  }
+  EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u) << "a measurement was stored from a bad scan";
+  EXPECT_EQ(c.call("history", {{"user", u}, {"attempts", true}})["scans"].size(), started);
+  EXPECT_GE(started, 4u);
+  EXPECT_TRUE(c.call("status").value("ok", false));
+  EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
 // The daemon's thread named `name` (its comm), or -1.
 pid_t thread_named(pid_t pid, const std::string& name) {
   std::error_code ec;
