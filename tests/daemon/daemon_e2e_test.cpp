@@ -620,6 +620,45 @@ TEST(Daemon, BadFramesEndEachScanWithAReasonAndNothingStored) {
   EXPECT_EQ(d.terminate(T(30)), 0);
 }
 
+// A write that fails under the daemon (issue 20 section 2): files/ replaced by a plain file while
+// the daemon runs, so the stored scan's mesh cannot be written. The scan ends "failed" with the
+// store's one-line reason, no row refers to a missing file, reads go on, the daemon does not
+// exit; with files/ back, the next scan is stored.
+TEST(Daemon, AStoreWriteThatFailsFailsTheScanWithAReasonAndTheDaemonGoesOn) {
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().person));
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const long long u = c.call("user.add", {{"name", "Io"}})["user_id"];
+  ASSERT_TRUE(c.call("subscribe").value("ok", false));
+  const fs::path files = o.state_dir / "files", aside = o.state_dir / "files.aside";
+  fs::rename(files, aside);
+  std::ofstream(files) << "not a directory";
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  auto ev = c.event("scan", T(120));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  EXPECT_EQ((*ev)["outcome"], "failed") << ev->dump();
+  const std::string reason = (*ev).value("reason", std::string());
+  EXPECT_EQ(reason.rfind("storage: store: ", 0), 0u) << reason;
+  EXPECT_EQ(reason.find('\n'), std::string::npos) << reason;
+  EXPECT_TRUE(c.call("status").value("ok", false));
+  EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u);
+  fs::remove(files);
+  fs::rename(aside, files);
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false));
+  ev = c.event("scan", T(120));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  EXPECT_EQ((*ev)["outcome"], "stored") << ev->dump();
+  EXPECT_EQ(d.terminate(T(30)), 0);
+  storage::StoreConfig sc;
+  sc.state_dir = o.state_dir;
+  auto store = storage::MeasurementStore::open(sc);
+  ASSERT_TRUE(store.ok()) << store.error().message;
+  auto checked = store->verify_files();
+  EXPECT_TRUE(checked.ok()) << checked.error().message;
+}
+
 // The daemon's thread named `name` (its comm), or -1.
 pid_t thread_named(pid_t pid, const std::string& name) {
   std::error_code ec;
