@@ -381,7 +381,8 @@ int run(int cycles, unsigned seed, bool keep) {
       }
       while (auto e = events.event("state", 0.002)) state = (*e).value("state", state);
       if (cycle == 0 && scan_s > 0) break;
-      if (j.users.size() < 3 || uniform(0, 1) < 0.15) {
+      // The state stays small over hundreds of cycles: 3-12 live users, a backup now and then.
+      if (j.users.size() < 3 || (j.users.size() < 12 && uniform(0, 1) < 0.15)) {
         char name[48];  // (not std::string's operator+: g++ 12's -Wrestrict false positive)
         std::snprintf(name, sizeof name, "u%u-%d", seed, ++name_counter);
         json r = call(ops, "user.add", {{"name", name}, {"sex", uniform(0, 1) < 0.5 ? "f" : "m"}});
@@ -411,7 +412,7 @@ int run(int cycles, unsigned seed, bool keep) {
           j.references[r["reference_id"].get<long long>()] = someone;
           ++st.acked_refs;
         }
-      } else if (u < 0.65 && someone != scanned_user && ids.size() > 3) {
+      } else if ((u < 0.65 || ids.size() >= 12) && someone != scanned_user && ids.size() > 3) {
         json r = call(ops, "user.delete", {{"user", someone}});
         if (ok(r)) {
           j.users.erase(someone);
@@ -421,7 +422,7 @@ int run(int cycles, unsigned seed, bool keep) {
           j.users.erase(someone);
           j.maybe_deleted.insert(someone);
         }
-      } else if (u < 0.75 || (mode == Mode::kBackup && !backup_done)) {
+      } else if ((u < 0.68 && !backup_done) || (mode == Mode::kBackup && !backup_done)) {
         if (mode == Mode::kBackup && !killer.armed()) killer.at(Clock::now() + seconds(uniform(0.0, 0.03)));
         json r = call(admin, "backup", json::object());
         backup_done = true;
@@ -452,6 +453,9 @@ int run(int cycles, unsigned seed, bool keep) {
     (void)d.wait_exit(T(10));
     if (std::getenv("FM_DEBUG_COPY")) fs::copy(o.state_dir, dir.path() / ("copy" + std::to_string(cycle)), fs::copy_options::recursive);
     const int orphans = check_after_kill(o.state_dir, j, v);
+    // The checked backups are deleted (as an admin would move them away): keeps the disk bounded.
+    for (const std::string& name : files_in(o.state_dir / "backups")) fs::remove(o.state_dir / "backups" / name);
+    j.backups.clear();
     st.orphans_seen += orphans;
     st.cycles_with_orphans += orphans > 0 ? 1 : 0;
   }
