@@ -318,8 +318,10 @@ int run(int cycles, unsigned seed, bool keep) {
     }
     // Cycle 0 only measures a scan (no kill); then each cycle picks when to kill.
     Killer killer(d.pid());
-    // kFiles: killed 0-5 ms after the first file of a stored scan appears in files/ (inotify), i.e.
-    // while the files are written or between them and the commit.
+    // kFiles: killed 0-5 ms after save_scan touches files/ (inotify: a new file, or the open of an
+    // existing one it reuses: the replayed recording gives the same mesh bytes every time, so after
+    // the first scan the content-addressed files already exist), i.e. while the files are written
+    // or between them and the commit.
     enum class Mode { kAnytime, kScanEnd, kFiles, kBackup } mode = Mode::kAnytime;
     if (cycle > 0) {
       const double u = uniform(0, 1);
@@ -330,7 +332,7 @@ int run(int cycles, unsigned seed, bool keep) {
     std::thread watcher([&] {
       if (!watching) return;
       const int in = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
-      if (in < 0 || ::inotify_add_watch(in, (o.state_dir / "files").c_str(), IN_CREATE | IN_MOVED_TO) < 0) {
+      if (in < 0 || ::inotify_add_watch(in, (o.state_dir / "files").c_str(), IN_CREATE | IN_MOVED_TO | IN_OPEN) < 0) {
         v.add("inotify on files/ failed");
         return;
       }
@@ -448,7 +450,7 @@ int run(int cycles, unsigned seed, bool keep) {
     } else {
       ++st.kills_by_phase[in_flight.empty() ? state : state + ", " + in_flight + " in flight"];
       ++st.kills_by_mode[mode == Mode::kAnytime ? "at a random time of the scan" : mode == Mode::kScanEnd ? "around the scan's end"
-                         : mode == Mode::kFiles ? "0-5 ms after a scan's first file appeared" : "0-30 ms into a backup"];
+                         : mode == Mode::kFiles ? "0-5 ms after a scan touched files/" : "0-30 ms into a backup"];
     }
     (void)d.wait_exit(T(10));
     if (std::getenv("FM_DEBUG_COPY")) fs::copy(o.state_dir, dir.path() / ("copy" + std::to_string(cycle)), fs::copy_options::recursive);
