@@ -296,9 +296,14 @@ int run(int clients, int scans, int connects, double latency_goal_ms) {
   std::printf("%d connect/disconnect cycles: daemon descriptors %d -> %d, VmRSS %ld -> %ld KiB\n", connects, fds_before,
               fds_after, rss_before, rss_after);
   if (fds_after != fds_before) fail("the daemon's descriptors changed over the cycles");
-  // A leak of 100 bytes per connection would show as 1 MiB over 10 000 cycles.
+  // A leak of 100 bytes per connection would show as 1 MiB over 10 000 cycles. Under ASan the
+  // freed memory sits in its quarantine (RSS grows by design): there LeakSanitizer is the check.
+#ifndef FM_SANITIZED
   const long rss_bound_kib = std::max(1024L, static_cast<long>(connects) / 10);
   if (rss_after - rss_before > rss_bound_kib) fail("VmRSS grew by " + std::to_string(rss_after - rss_before) + " KiB");
+#else
+  std::printf("VmRSS growth not checked under ASan (its quarantine keeps freed memory); LeakSanitizer checks at exit\n");
+#endif
   if (d.terminate(T(60)) != 0) fail("the daemon did not stop cleanly: " + d.log());
   std::printf("%s\n", failures == 0 ? "load campaign: ok" : "load campaign: FAILED");
   return failures == 0 ? 0 : 1;
