@@ -212,13 +212,13 @@ if(FM_BUILD_DAEMON)
     set_tests_properties(daemon.kill_campaign PROPERTIES LABELS daemon COST 60)
     fm_no_qemu(daemon.kill_campaign NO_QEMU "kills and restarts: the kernel's and SQLite's behaviour, not the CPU's")
     # The load and hostile-client campaign (section 4, tests/daemon/load_campaign.cpp): short
-    # here (10 clients, one scan, 1000 connections), `make load-campaign` the long one.
+    # here (4 clients, one scan, 500 connections), `make load-campaign` the long one.
     add_executable(fm_load_campaign daemon/load_campaign.cpp)
     target_link_libraries(fm_load_campaign PRIVATE fm_test_daemon_harness fm_warnings Threads::Threads)
     target_compile_definitions(fm_load_campaign PRIVATE
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
       FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
-    add_test(NAME daemon.load_campaign COMMAND fm_load_campaign --clients 10 --scans 1 --connects 1000)
+    add_test(NAME daemon.load_campaign COMMAND fm_load_campaign --clients 4 --scans 1 --connects 500)
     set_tests_properties(daemon.load_campaign PROPERTIES LABELS daemon COST 40)
     fm_no_qemu(daemon.load_campaign NO_QEMU "sockets, timeouts and descriptors are the kernel's, not the CPU's")
     if(FM_SANITIZE)

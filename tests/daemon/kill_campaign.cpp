@@ -370,6 +370,9 @@ int run(int cycles, unsigned seed, bool keep) {
     Clock::time_point scan_started;
     const auto cycle_end = Clock::now() + seconds(T(120));
     while (!killer.fired() && Clock::now() < cycle_end) {
+      // Clients at a brisk human pace (a request every ~15 ms), not a flood: a flood of fsynced
+      // transactions starves the scan itself (61 s instead of 8 under ASan) and tests nothing more.
+      std::this_thread::sleep_for(std::chrono::milliseconds(15));
       // Events: states, and the end of the scan.
       while (auto e = events.event("scan", 0.005)) {
         scanning = false;
@@ -434,7 +437,6 @@ int run(int cycles, unsigned seed, bool keep) {
         }
       } else {
         (void)call(ops, "history", {{"user", someone}, {"attempts", true}});
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
       }
     }
     if (cycle == 0) {
