@@ -87,7 +87,25 @@ Result<SensorInfo> read_sidecar(const std::filesystem::path& dir, std::string& t
   auto text = read_file_limited(dir / kSidecarName, kMaxSidecarBytes);
   if (!text) return rec_error(ErrorCode::kIo, (dir / kSidecarName).string() + " is unreadable: " + text.error().message);
   text_out = *text;
-  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (auto s = parse_sidecar_json(*text, info); !s) return std::move(s).error();
+  return info;
+}
+
+// One freenect_raw_tilt_state as fakenect-record dumps it (native little-endian): int16
+// accelerometer x, y, z, then the tilt angle and status. Only the first 6 bytes are used.
+bool read_accel_dump(const std::string& path, Vec3& counts) {
+  auto bytes = read_file_limited(path, 64);
+  if (!bytes || bytes->size() < 6) return false;
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes->data());
+  const auto i16 = [&](int k) { return static_cast<std::int16_t>(static_cast<std::uint16_t>(b[2 * k] | (b[2 * k + 1] << 8))); };
+  counts = Vec3(i16(0), i16(1), i16(2));
+  return true;
+}
+
+}  // namespace
+
+Status parse_sidecar_json(std::string_view text, SensorInfo& info) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return rec_error(ErrorCode::kParse, "sidecar is not a JSON object");
   if (!j.contains("sensor") || !j["sensor"].is_string()) return rec_error(ErrorCode::kParse, "sidecar has no 'sensor'");
   info.model = j["sensor"].get<std::string>();
@@ -105,21 +123,14 @@ Result<SensorInfo> read_sidecar(const std::filesystem::path& dir, std::string& t
       return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + name.substr(0, 40) + " (known: raw11, mm)");
     }
   }
-  return info;
+  return {};
 }
 
-// One freenect_raw_tilt_state as fakenect-record dumps it (native little-endian): int16
-// accelerometer x, y, z, then the tilt angle and status. Only the first 6 bytes are used.
-bool read_accel_dump(const std::string& path, Vec3& counts) {
-  auto bytes = read_file_limited(path, 64);
-  if (!bytes || bytes->size() < 6) return false;
-  const auto* b = reinterpret_cast<const unsigned char*>(bytes->data());
-  const auto i16 = [&](int k) { return static_cast<std::int16_t>(static_cast<std::uint16_t>(b[2 * k] | (b[2 * k + 1] << 8))); };
-  counts = Vec3(i16(0), i16(1), i16(2));
-  return true;
+Result<Intrinsics> parse_intrinsics_json(std::string_view text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::kParse, "not a JSON object");
+  return parse_intrinsics(j.contains("intrinsics") ? j["intrinsics"] : j);
 }
-
-}  // namespace
 
 std::string encode_pgm_frame(std::span<const std::uint16_t> raw, int width, int height) {
   std::string out = header_for(width, height);
@@ -215,9 +226,7 @@ Status FakenectWriter::finish() {
 Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path) {
   auto text = read_file_limited(path, kMaxSidecarBytes);
   if (!text) return std::move(text).error();
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::kParse, path.string() + ": not a JSON object");
-  auto K = parse_intrinsics(j.contains("intrinsics") ? j["intrinsics"] : j);
+  auto K = parse_intrinsics_json(*text);
   if (!K) return make_error(K.error().code, path.string() + ": " + K.error().message);
   return K;
 }

@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "drivers/depth/depth_source.h"
@@ -103,6 +104,15 @@ struct ReplayReport {
 // Parses an intrinsics file: {"fx","fy","cx","cy","width","height"} or a sidecar holding them
 // under "intrinsics". Width and height must be multiples of 4 (the pyramid's levels).
 Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path);
+
+// The same from text in memory (read_intrinsics_file's parser; the fuzz target's entry point).
+Result<Intrinsics> parse_intrinsics_json(std::string_view text);
+
+// A sidecar's text (facemorph.json, as ReplaySource::open reads it) over `info`: "sensor"
+// (string, required), "intrinsics" (as read_intrinsics_file), "depth_format" (optional).
+// Errors: kParse (not a JSON object, missing or ill-typed key, intrinsics out of range),
+// kUnsupported (an unknown depth_format, a size that is not a multiple of 4).
+Status parse_sidecar_json(std::string_view text, SensorInfo& info);
 
 // Replays a recording. open() reads INDEX.txt, the sidecar if there is one (else the Kinect v1
 // defaults of DESIGN.md, report().has_sidecar false: callers say so in one line) with its
