@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <limits>
 
 namespace fm::tools {
@@ -61,14 +62,15 @@ Result<Eigen::VectorXd> CsvTable::numeric_column(const std::string& name) const 
   return v;
 }
 
-Result<CsvTable> read_csv_table(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return make_error(ErrorCode::kIo, "csv " + path + ": cannot open");
+Result<CsvTable> parse_csv_table(std::string_view text, const std::string& path) {
   CsvTable t;
   t.path = path;
-  std::string line;
   int line_no = 0;
-  while (std::getline(in, line)) {
+  std::size_t start = 0;
+  while (start < text.size()) {  // lines as std::getline gives them: a last line without '\n' too
+    const std::size_t nl = text.find('\n', start);
+    const std::string line(text.substr(start, nl == std::string_view::npos ? std::string_view::npos : nl - start));
+    start = nl == std::string_view::npos ? text.size() : nl + 1;
     ++line_no;
     if (blank(line)) continue;
     if (t.header.empty()) {
@@ -93,6 +95,14 @@ Result<CsvTable> read_csv_table(const std::string& path) {
   }
   if (t.header.empty()) return make_error(ErrorCode::kParse, "csv " + path + ": empty file (no header row)");
   return t;
+}
+
+Result<CsvTable> read_csv_table(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return make_error(ErrorCode::kIo, "csv " + path + ": cannot open");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return make_error(ErrorCode::kIo, "csv " + path + ": read error");
+  return parse_csv_table(text, path);
 }
 
 }  // namespace fm::tools

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,5 +26,8 @@ struct CsvTable {
 
 // kIo (cannot open), kParse (empty file, duplicate or empty header name, ragged row).
 Result<CsvTable> read_csv_table(const std::string& path);
+// The same over text in memory (read_csv_table reads the file, then this); `path` names it in
+// messages. Errors: kParse as above.
+Result<CsvTable> parse_csv_table(std::string_view text, const std::string& path);
 
 }  // namespace fm::tools
