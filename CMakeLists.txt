@@ -14,6 +14,9 @@ option(FM_BUILD_TESTS "Build the test suites" ON)
 option(FM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(FM_BUILD_TOOLS "Build the facemorph CLI and facemorphctl" ON)
 option(FM_BUILD_DAEMON "Build facemorphd" ON)
+# libFuzzer targets (tests/fuzz) in place of the test suites; clang only (`make fuzz`: CC=clang
+# CXX=clang++, build/fuzz, with FM_BUILD_TESTS, FM_BUILD_TOOLS and FM_BUILD_BENCHMARKS off).
+option(FM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
 option(FM_UNITY_BUILD "Compile the CLI, the daemon's library and the test suites as unity builds" ON)
 
 # Unity builds where the translation units share heavy headers and instantiate the same
@@ -32,11 +35,26 @@ endfunction()
 add_library(fm_warnings INTERFACE)
 # -Wno-maybe-uninitialized: g++ 12 reports false positives inside Eigen's inlined SSE/NEON
 # packet code (the reported objects are fully assigned Vector3d temporaries).
-target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror
-                                             -Wno-maybe-uninitialized)
+# The fuzz build (clang) keeps the warnings but not -Werror: the tree is kept clean for g++ 12,
+# whose warnings differ from clang's.
+target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversion -Wshadow
+                                             $<IF:$<BOOL:${FM_FUZZ}>,-Wno-error,-Werror>
+                                             $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 if(FM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(FM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FM_FUZZ needs clang (libFuzzer): CC=clang CXX=clang++")
+  endif()
+  if(FM_BUILD_TESTS OR FM_SANITIZE)
+    message(FATAL_ERROR "FM_FUZZ is a build of its own: -DFM_BUILD_TESTS=OFF, FM_SANITIZE off")
+  endif()
+  # Coverage for the fuzzer in every library a target links, ASan and UBSan everywhere.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -58,4 +76,7 @@ add_subdirectory(docs/man)
 if(FM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(FM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

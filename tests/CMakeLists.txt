@@ -116,6 +116,10 @@ fm_add_test(fm_test_stats
   LIBS fm_algo_stats LABELS algo)
 target_compile_definitions(fm_test_stats PRIVATE FM_STATS_REF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/algo/stats/reference")
 
+# The fuzz targets' bodies over their seed corpora and the inputs fuzzers once crashed on
+# (tests/fuzz; `make fuzz` runs the fuzzers themselves).
+add_subdirectory(fuzz)
+
 fm_add_test(fm_test_drivers
   SOURCES drivers/fakenect_recording_test.cpp
   LIBS fm_drv_depth fm_storage_files LABELS drivers)
