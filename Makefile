@@ -22,7 +22,7 @@ CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libopen
 CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
 
 .PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean \
-        package-deps package package-test
+        package-deps package package-test fuzz-deps fuzz-build fuzz
 
 # Debian packages (issue 18, packaging/): dpkg-dev's tools, lintian; the clean-root test
 # (packaging/clean-root-test.sh) also debootstrap, python3 (its sd_notify listener) and
@@ -105,6 +105,28 @@ cross-test: cross-build
 	cd $(CROSS_DIR) && ctest --output-on-failure --no-tests=error -j$(JOBS) -LE no-qemu
 
 test: test-host test-asan cross-test
+
+# Fuzzing (issue 20 section 3, README "Fuzzing"): the libFuzzer targets of tests/fuzz, built by
+# Debian's clang (with its libFuzzer and sanitizer runtimes, libclang-rt-dev; it compiles
+# against g++ 12's libstdc++ and links the same Debian libraries) with
+# -fsanitize=fuzzer,address,undefined in $(FUZZ_DIR), then each run FUZZ_SECONDS on a copy of
+# its seed corpus by tests/fuzz/run.sh, which prints executions, coverage and findings per
+# target and fails on any crash, leak or timeout. FUZZ_TARGETS= selects some (default: all).
+FUZZ_DIR     ?= build/fuzz
+FUZZ_SECONDS ?= 30
+FUZZ_TARGETS ?=
+FUZZ_PKGS    := clang libclang-rt-dev
+fuzz-deps: deps
+	$(call install_missing,$(FUZZ_PKGS))
+
+fuzz-build: fuzz-deps
+	cmake -S . -B $(FUZZ_DIR) -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFM_FUZZ=ON \
+	  -DFM_BUILD_TESTS=OFF -DFM_BUILD_TOOLS=OFF -DFM_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
+	cmake --build $(FUZZ_DIR) -j$(JOBS) --target fm_fuzz
+
+fuzz: fuzz-build
+	FUZZ_SECONDS=$(FUZZ_SECONDS) bash tests/fuzz/run.sh $(FUZZ_DIR) $(FUZZ_TARGETS)
 
 bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features
