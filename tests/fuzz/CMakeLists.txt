@@ -43,8 +43,8 @@ list(REMOVE_DUPLICATES replay_libs)
 fm_add_test(fm_test_fuzz_replay
   SOURCES ${replay_sources}
   LIBS ${replay_libs} nlohmann_json::nlohmann_json LABELS fuzz)
-# fm_add_test made it a unity build: the targets' bodies are plain static functions of the same
-# shape, kept apart as one unit each.
-set_target_properties(fm_test_fuzz_replay PROPERTIES UNITY_BUILD OFF)
+# A unity build like the other suites (two batches; nlohmann::json and GoogleTest compiled
+# twice instead of thirteen times): each body is a static function of its own name, each
+# target's helpers live in a namespace of its own (fm::fuzz_<target>).
 target_include_directories(fm_test_fuzz_replay PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(fm_test_fuzz_replay PRIVATE FM_FUZZ_REPLAY=1 FM_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
