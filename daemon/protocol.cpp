@@ -32,6 +32,16 @@ constexpr std::array<OpInfo, 12> kOps{{
     {Op::kSubscribe, "subscribe", ""},
 }};
 
+// A client's text quoted in an error message: at most 64 bytes, control characters (a "\n"
+// escaped in the JSON string, ESC) as '?', so that the message stays one line.
+std::string quoted_text(std::string_view text) {
+  std::string out(text.substr(0, 64));
+  for (char& c : out) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
+  return "'" + out + "'";
+}
+
 // The envelope's own members, allowed with every op.
 bool is_envelope(std::string_view k) { return k == "v" || k == "id" || k == "op"; }
 
@@ -160,12 +170,12 @@ std::variant<Request, ProtocolError> parse_object(const json& o) {
     if (name == i.name) info = &i;
   }
   if (info == nullptr) {
-    return ProtocolError{Code::kUnknownOp, "unknown op '" + name.substr(0, 64) + "'", id};
+    return ProtocolError{Code::kUnknownOp, "unknown op " + quoted_text(name), id};
   }
   for (auto it = o.begin(); it != o.end(); ++it) {
     bool required = false;
     if (!is_envelope(it.key()) && !allowed(*info, it.key(), required)) {
-      return ProtocolError{Code::kBadRequest, "unknown parameter '" + it.key().substr(0, 64) + "' for " + info->name, id};
+      return ProtocolError{Code::kBadRequest, "unknown parameter " + quoted_text(it.key()) + " for " + info->name, id};
     }
   }
   // Required parameters.
