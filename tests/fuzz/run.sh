@@ -3,18 +3,18 @@
 #   tests/fuzz/run.sh BUILD_DIR [TARGET...]      (default: every fm_fuzz_* of BUILD_DIR/tests/fuzz)
 # FUZZ_SECONDS (default 30) per target. Each runs nice'd, on a fresh copy of its seed corpus
 # (tests/fuzz/corpus/<target>, with dict/<target>.dict where there is one) in
-# BUILD_DIR/fuzz-work/<target>/, with -timeout=10 -rss_limit_mb=2048 and a -max_len of its own.
-# Prints per target: seconds, executions, exec/s, cov and ft (libFuzzer's final line), new
-# corpus units, peak RSS, and the crash/leak/timeout/oom artifacts; exits 1 if any target
-# found one (the input is then in BUILD_DIR/fuzz-work/<target>/: copy it to
-# tests/fuzz/regressions/<target>/ with the parser's fix).
+# BUILD_DIR/fuzz-work/<target>/ (FUZZ_WORK= another directory), with -timeout=10
+# -rss_limit_mb=2048 and a -max_len of its own. Prints per target: seconds, executions, exec/s,
+# cov and ft (libFuzzer's final line), corpus size, peak RSS, and the crash/leak/timeout/oom
+# artifacts; exits 1 if any target found one (the input is then in the work directory: copy it
+# to tests/fuzz/regressions/<target>/ with the parser's fix).
 set -u
 build=$(cd "${1:?usage: run.sh BUILD_DIR [TARGET...]}" && pwd) || exit 2
 shift
 seconds=${FUZZ_SECONDS:-30}
 here=$(cd "$(dirname "$0")" && pwd)
 bin=$build/tests/fuzz
-work=$build/fuzz-work
+work=${FUZZ_WORK:-$build/fuzz-work}
 
 max_len() {
   case $1 in
