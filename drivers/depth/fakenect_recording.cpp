@@ -57,13 +57,18 @@ Result<Intrinsics> parse_intrinsics(const nlohmann::json& j) {
     }
     *dst[i] = j[keys[i]].get<double>();
   }
-  for (const char* k : {"width", "height"}) {
+  int* sides[] = {&K.width, &K.height};
+  for (int i = 0; i < 2; ++i) {
+    const char* k = i == 0 ? "width" : "height";
     if (!j.contains(k) || !j[k].is_number_integer()) {
       return rec_error(ErrorCode::kParse, std::string("intrinsics: '") + k + "' must be an integer");
     }
+    // Range-checked as the JSON number: get<int>() would wrap 4294967936 to 640.
+    const nlohmann::json& v = j[k];
+    const bool fits = v.is_number_unsigned() ? v.get<std::uint64_t>() <= 4096
+                                             : v.get<std::int64_t>() >= 0 && v.get<std::int64_t>() <= 4096;
+    *sides[i] = fits ? static_cast<int>(v.get<std::int64_t>()) : -1;
   }
-  K.width = j["width"].get<int>();
-  K.height = j["height"].get<int>();
   if (K.width <= 0 || K.height <= 0 || K.width > 4096 || K.height > 4096 || !(K.fx > 0) || !(K.fy > 0) ||
       !std::isfinite(K.fx + K.fy + K.cx + K.cy)) {
     return rec_error(ErrorCode::kParse, "intrinsics are out of range");
