@@ -9,6 +9,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -42,6 +43,9 @@ std::string frame_name(char type, double time_s, std::uint32_t timestamp, const 
 bool parse_frame_name(const std::string& name, char& type, double& time_s, std::uint32_t& timestamp) {
   unsigned int ts = 0;
   if (std::sscanf(name.c_str(), "%c-%lf-%u", &type, &time_s, &ts) != 3) return false;
+  // "d-nan-1.pgm" has no order and no time; beyond 1e12 s (31 000 years) the differences of two
+  // times may not be finite.
+  if (!(std::fabs(time_s) <= 1e12)) return false;
   timestamp = ts;
   return true;
 }
@@ -321,6 +325,7 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
   }
   // Gaps (frames the sensor dropped): against the median period of the kept frames.
   if (src->frames_.size() >= 3) {
+    constexpr int kMaxLost = std::numeric_limits<int>::max();
     std::vector<double> dt;
     for (std::size_t i = 1; i < src->frames_.size(); ++i) dt.push_back(src->frames_[i].time_s - src->frames_[i - 1].time_s);
     std::vector<double> sorted = dt;
@@ -329,7 +334,9 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
     for (const double d : dt) {
       if (period > 0 && d > 1.5 * period) {
         ++rep.gaps;
-        rep.frames_lost_in_gaps += static_cast<int>(std::lround(d / period)) - 1;
+        // Saturating: an index may put a gap of 1e300 periods between two frames.
+        const double lost = static_cast<double>(rep.frames_lost_in_gaps) + std::round(d / period) - 1.0;
+        rep.frames_lost_in_gaps = lost < kMaxLost ? static_cast<int>(lost) : kMaxLost;
       }
     }
   }
