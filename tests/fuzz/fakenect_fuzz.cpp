@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -102,7 +103,9 @@ FM_FUZZ_TARGET(fakenect) {
   ReplaySource& r = **src;
   const Intrinsics& K = r.info().intrinsics;
   FM_FUZZ_CHECK(r.num_frames() >= 1 && r.num_frames() <= 100000);
-  if (r.info().gravity_cam) FM_FUZZ_CHECK(r.info().gravity_cam->allFinite());
+  if (r.info().gravity_cam) {  // a unit vector (depth_source.h)
+    FM_FUZZ_CHECK(r.info().gravity_cam->allFinite() && std::abs(r.info().gravity_cam->norm() - 1.0) < 1e-9);
+  }
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height));
   std::size_t frames = 0;
   for (;;) {
