@@ -344,9 +344,11 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
   // force (the reaction to gravity: a level sensor reads about +819 on its y axis) in the
   // accelerometer's frame, which shares the depth camera's z axis (forward) and has y up and x
   // to the left (the Kinect SDK's accelerometer frame); the camera has x right, y down.
+  // A mean too short to give a direction (readings that cancel, a sensor being moved) gives
+  // none: a zero vector would pass for a unit one.
   if (rep.accel_samples > 0) {
     const Vec3 f = accel_sum / rep.accel_samples;
-    src->info_.gravity_cam = Vec3(f.x(), f.y(), -f.z()).normalized();
+    if (f.norm() > 0.25 * kKinectAccelCountsPerG) src->info_.gravity_cam = Vec3(f.x(), f.y(), -f.z()).normalized();
   }
   const double t0 = src->frames_.front().time_s;
   for (FrameFile& f : src->frames_) f.time_s -= t0;
