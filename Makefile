@@ -120,7 +120,7 @@ fuzz-deps: deps
 	$(call install_missing,$(FUZZ_PKGS))
 
 fuzz-build: fuzz-deps
-	cmake -S . -B $(FUZZ_DIR) -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFM_FUZZ=ON \
+	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -DFM_FUZZ=ON \
 	  -DFM_BUILD_TESTS=OFF -DFM_BUILD_TOOLS=OFF -DFM_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
 	cmake --build $(FUZZ_DIR) -j$(JOBS) --target fm_fuzz
