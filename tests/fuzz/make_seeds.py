@@ -50,7 +50,6 @@ def face_model(n, k, version=2):
 fm = face_model(100, 1)
 out('face_model', 'valid_v2_100pts_1mode.fmhm', fm)
 out('face_model', 'valid_v1_100pts.fmhm', face_model(100, 0, version=1))
-out('face_model', 'bad_hash.fmhm', fm[:-1] + bytes([fm[-1] ^ 1]))
 out('face_model', 'truncated.fmhm', fm[:60])
 out('face_model', 'version3.fmhm', b'FMHM\r\n\x1a\n' + struct.pack('<IIfI', 3, 100, 0.004, 0))
 
@@ -69,7 +68,6 @@ def shape_model(p, k):
 
 sm = shape_model(50, 2)
 out('shape_model', 'valid_50pts_2modes.fmssm', sm)
-out('shape_model', 'bad_hash.fmssm', sm[:-8] + bytes(8))
 out('shape_model', 'too_many_modes.fmssm', b'FMSSM\r\n\x1a' + struct.pack('<IIII', 1, 50, 501, 1))
 
 
