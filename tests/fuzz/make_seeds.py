@@ -3,7 +3,8 @@
 # model files and the fakenect recordings), byte for byte in the formats of the writers in
 # storage/files/*_file.cpp and drivers/depth/fakenect_recording.cpp (the valid_*, raw11_* and mm_*
 # seeds are accepted by the parsers; checked when they were made). Run from anywhere; rewrites
-# only the files it names. Kept small on purpose (a few KB a target).
+# only the files it names. Kept small on purpose (a few KB a target; a damaged hash is one
+# mutation away, and the targets parse every model input with its hash made right as well).
 import math
 import os
 import struct
