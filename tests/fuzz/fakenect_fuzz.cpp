@@ -3,7 +3,8 @@
 // and the CLI read it. The input is the directory's files, each after a line "==> NAME <==",
 // as `head` prints several files (NAME: [A-Za-z0-9._-], up to 100 bytes; other parts and any
 // text before the first are ignored). The files are written to one temporary directory per
-// process, emptied before every input; then open() and read() to the end.
+// process, emptied before every input and removed at exit (left behind when an input crashes
+// the process); then open() and read() to the end.
 #include <fcntl.h>
 #include <stdlib.h>
 #include <unistd.h>
