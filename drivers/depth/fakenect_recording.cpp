@@ -129,7 +129,11 @@ Status parse_sidecar_json(std::string_view text, SensorInfo& info) {
     if (name == "mm") {
       info.encoding = DepthEncoding::kMillimetres;
     } else if (name != "raw11") {
-      return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + name.substr(0, 40) + " (known: raw11, mm)");
+      std::string shown = name.substr(0, 40);  // a "\n" escaped in the JSON string must not end the message's line
+      for (char& c : shown) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+      }
+      return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + shown + " (known: raw11, mm)");
     }
   }
   return {};
