@@ -23,7 +23,7 @@ CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_A
 
 .PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean \
         kill-campaign kill-campaign-asan load-campaign load-campaign-asan \
-        package-deps package package-test
+        package-deps package package-test fuzz-deps fuzz-build fuzz
 
 # Debian packages (issue 18, packaging/): dpkg-dev's tools, lintian; the clean-root test
 # (packaging/clean-root-test.sh) also debootstrap, python3 (its sd_notify listener) and
@@ -121,6 +121,28 @@ load-campaign: build
 	$(BUILD_DIR)/tests/fm_load_campaign --clients $(CLIENTS) --scans $(SCANS) --connects $(CONNECTS) --latency-goal-ms 50
 load-campaign-asan: build-asan
 	LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizers/lsan.supp $(ASAN_DIR)/tests/fm_load_campaign --clients $(CLIENTS) --scans $(SCANS) --connects $(CONNECTS)
+
+# Fuzzing (issue 20 section 3, README "Fuzzing"): the libFuzzer targets of tests/fuzz, built by
+# Debian's clang (with its libFuzzer and sanitizer runtimes, libclang-rt-dev; it compiles
+# against g++ 12's libstdc++ and links the same Debian libraries) with
+# -fsanitize=fuzzer,address,undefined in $(FUZZ_DIR), then each run FUZZ_SECONDS on a copy of
+# its seed corpus by tests/fuzz/run.sh, which prints executions, coverage and findings per
+# target and fails on any crash, leak or timeout. FUZZ_TARGETS= selects some (default: all).
+FUZZ_DIR     ?= build/fuzz
+FUZZ_SECONDS ?= 30
+FUZZ_TARGETS ?=
+FUZZ_PKGS    := clang libclang-rt-dev
+fuzz-deps: deps
+	$(call install_missing,$(FUZZ_PKGS))
+
+fuzz-build: fuzz-deps
+	CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -DFM_FUZZ=ON \
+	  -DFM_BUILD_TESTS=OFF -DFM_BUILD_TOOLS=OFF -DFM_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(ASAN_OPT)" $(CMAKE_ARGS)
+	cmake --build $(FUZZ_DIR) -j$(JOBS) --target fm_fuzz
+
+fuzz: fuzz-build
+	FUZZ_SECONDS=$(FUZZ_SECONDS) bash tests/fuzz/run.sh $(FUZZ_DIR) $(FUZZ_TARGETS)
 
 bench: build
 	$(BUILD_DIR)/tests/bench/fm_bench_features

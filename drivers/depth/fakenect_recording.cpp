@@ -9,6 +9,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -42,6 +43,9 @@ std::string frame_name(char type, double time_s, std::uint32_t timestamp, const 
 bool parse_frame_name(const std::string& name, char& type, double& time_s, std::uint32_t& timestamp) {
   unsigned int ts = 0;
   if (std::sscanf(name.c_str(), "%c-%lf-%u", &type, &time_s, &ts) != 3) return false;
+  // "d-nan-1.pgm" has no order and no time; beyond 1e12 s (31 000 years) the differences of two
+  // times may not be finite.
+  if (!(std::fabs(time_s) <= 1e12)) return false;
   timestamp = ts;
   return true;
 }
@@ -57,13 +61,18 @@ Result<Intrinsics> parse_intrinsics(const nlohmann::json& j) {
     }
     *dst[i] = j[keys[i]].get<double>();
   }
-  for (const char* k : {"width", "height"}) {
+  int* sides[] = {&K.width, &K.height};
+  for (int i = 0; i < 2; ++i) {
+    const char* k = i == 0 ? "width" : "height";
     if (!j.contains(k) || !j[k].is_number_integer()) {
       return rec_error(ErrorCode::kParse, std::string("intrinsics: '") + k + "' must be an integer");
     }
+    // Range-checked as the JSON number: get<int>() would wrap 4294967936 to 640.
+    const nlohmann::json& v = j[k];
+    const bool fits = v.is_number_unsigned() ? v.get<std::uint64_t>() <= 4096
+                                             : v.get<std::int64_t>() >= 0 && v.get<std::int64_t>() <= 4096;
+    *sides[i] = fits ? static_cast<int>(v.get<std::int64_t>()) : -1;
   }
-  K.width = j["width"].get<int>();
-  K.height = j["height"].get<int>();
   if (K.width <= 0 || K.height <= 0 || K.width > 4096 || K.height > 4096 || !(K.fx > 0) || !(K.fy > 0) ||
       !std::isfinite(K.fx + K.fy + K.cx + K.cy)) {
     return rec_error(ErrorCode::kParse, "intrinsics are out of range");
@@ -87,24 +96,7 @@ Result<SensorInfo> read_sidecar(const std::filesystem::path& dir, std::string& t
   auto text = read_file_limited(dir / kSidecarName, kMaxSidecarBytes);
   if (!text) return rec_error(ErrorCode::kIo, (dir / kSidecarName).string() + " is unreadable: " + text.error().message);
   text_out = *text;
-  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return rec_error(ErrorCode::kParse, "sidecar is not a JSON object");
-  if (!j.contains("sensor") || !j["sensor"].is_string()) return rec_error(ErrorCode::kParse, "sidecar has no 'sensor'");
-  info.model = j["sensor"].get<std::string>();
-  if (!j.contains("intrinsics")) return rec_error(ErrorCode::kParse, "sidecar has no 'intrinsics'");
-  auto K = parse_intrinsics(j["intrinsics"]);
-  if (!K) return std::move(K).error();
-  info.intrinsics = *K;
-  info.intrinsics_source = "sidecar";
-  if (j.contains("depth_format")) {
-    const nlohmann::json& f = j["depth_format"];
-    const std::string name = f.is_string() ? f.get<std::string>() : f.dump();
-    if (name == "mm") {
-      info.encoding = DepthEncoding::kMillimetres;
-    } else if (name != "raw11") {
-      return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + name.substr(0, 40) + " (known: raw11, mm)");
-    }
-  }
+  if (auto s = parse_sidecar_json(*text, info); !s) return std::move(s).error();
   return info;
 }
 
@@ -120,6 +112,38 @@ bool read_accel_dump(const std::string& path, Vec3& counts) {
 }
 
 }  // namespace
+
+Status parse_sidecar_json(std::string_view text, SensorInfo& info) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return rec_error(ErrorCode::kParse, "sidecar is not a JSON object");
+  if (!j.contains("sensor") || !j["sensor"].is_string()) return rec_error(ErrorCode::kParse, "sidecar has no 'sensor'");
+  info.model = j["sensor"].get<std::string>();
+  if (!j.contains("intrinsics")) return rec_error(ErrorCode::kParse, "sidecar has no 'intrinsics'");
+  auto K = parse_intrinsics(j["intrinsics"]);
+  if (!K) return std::move(K).error();
+  info.intrinsics = *K;
+  info.intrinsics_source = "sidecar";
+  if (j.contains("depth_format")) {
+    const nlohmann::json& f = j["depth_format"];
+    const std::string name = f.is_string() ? f.get<std::string>() : f.dump();
+    if (name == "mm") {
+      info.encoding = DepthEncoding::kMillimetres;
+    } else if (name != "raw11") {
+      std::string shown = name.substr(0, 40);  // a "\n" escaped in the JSON string must not end the message's line
+      for (char& c : shown) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+      }
+      return rec_error(ErrorCode::kUnsupported, "sidecar: depth_format " + shown + " (known: raw11, mm)");
+    }
+  }
+  return {};
+}
+
+Result<Intrinsics> parse_intrinsics_json(std::string_view text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::kParse, "not a JSON object");
+  return parse_intrinsics(j.contains("intrinsics") ? j["intrinsics"] : j);
+}
 
 std::string encode_pgm_frame(std::span<const std::uint16_t> raw, int width, int height) {
   std::string out = header_for(width, height);
@@ -215,9 +239,7 @@ Status FakenectWriter::finish() {
 Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path) {
   auto text = read_file_limited(path, kMaxSidecarBytes);
   if (!text) return std::move(text).error();
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return make_error(ErrorCode::kParse, path.string() + ": not a JSON object");
-  auto K = parse_intrinsics(j.contains("intrinsics") ? j["intrinsics"] : j);
+  auto K = parse_intrinsics_json(*text);
   if (!K) return make_error(K.error().code, path.string() + ": " + K.error().message);
   return K;
 }
@@ -307,6 +329,7 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
   }
   // Gaps (frames the sensor dropped): against the median period of the kept frames.
   if (src->frames_.size() >= 3) {
+    constexpr int kMaxLost = std::numeric_limits<int>::max();
     std::vector<double> dt;
     for (std::size_t i = 1; i < src->frames_.size(); ++i) dt.push_back(src->frames_[i].time_s - src->frames_[i - 1].time_s);
     std::vector<double> sorted = dt;
@@ -315,7 +338,9 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
     for (const double d : dt) {
       if (period > 0 && d > 1.5 * period) {
         ++rep.gaps;
-        rep.frames_lost_in_gaps += static_cast<int>(std::lround(d / period)) - 1;
+        // Saturating: an index may put a gap of 1e300 periods between two frames.
+        const double lost = static_cast<double>(rep.frames_lost_in_gaps) + std::round(d / period) - 1.0;
+        rep.frames_lost_in_gaps = lost < kMaxLost ? static_cast<int>(lost) : kMaxLost;
       }
     }
   }
@@ -323,9 +348,11 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::
   // force (the reaction to gravity: a level sensor reads about +819 on its y axis) in the
   // accelerometer's frame, which shares the depth camera's z axis (forward) and has y up and x
   // to the left (the Kinect SDK's accelerometer frame); the camera has x right, y down.
+  // A mean too short to give a direction (readings that cancel, a sensor being moved) gives
+  // none: a zero vector would pass for a unit one.
   if (rep.accel_samples > 0) {
     const Vec3 f = accel_sum / rep.accel_samples;
-    src->info_.gravity_cam = Vec3(f.x(), f.y(), -f.z()).normalized();
+    if (f.norm() > 0.25 * kKinectAccelCountsPerG) src->info_.gravity_cam = Vec3(f.x(), f.y(), -f.z()).normalized();
   }
   const double t0 = src->frames_.front().time_s;
   for (FrameFile& f : src->frames_) f.time_s -= t0;
