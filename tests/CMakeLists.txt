@@ -225,6 +225,9 @@ if(FM_BUILD_DAEMON)
     add_test(NAME daemon.load_campaign COMMAND fm_load_campaign --clients 4 --scans 1 --connects 500)
     set_tests_properties(daemon.load_campaign PROPERTIES LABELS daemon COST 40)
     fm_no_qemu(daemon.load_campaign NO_QEMU "sockets, timeouts and descriptors are the kernel's, not the CPU's")
+    # Alone: both load the machine on purpose, and beside them the libfreenect e2e scan (paced
+    # replay, frames dropped when the pipeline falls behind) lost frames under ASan in a rehearsal.
+    set_tests_properties(daemon.kill_campaign daemon.load_campaign PROPERTIES RUN_SERIAL TRUE)
     if(FM_SANITIZE)
       foreach(t daemon.kill_campaign daemon.load_campaign)
         set_tests_properties(${t} PROPERTIES
