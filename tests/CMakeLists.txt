@@ -196,6 +196,10 @@ if(FM_BUILD_DAEMON)
     target_compile_definitions(fm_test_daemon_harness PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}")
     add_dependencies(fm_test_daemon_harness facemorphd)
+    if(FM_SANITIZE)
+      # kPacedFrameHz (daemon_harness.h): the sanitized pipeline gets the slower paced replay.
+      target_compile_definitions(fm_test_daemon_harness PRIVATE FM_SANITIZED=1)
+    endif()
     fm_add_test(fm_test_daemon_e2e
       SOURCES daemon/daemon_e2e_test.cpp
       LIBS fm_test_daemon_harness fm_tools_lib fm_daemon_lib fm_storage fm_test_oni LABELS daemon COST 150
