@@ -5,6 +5,6 @@ target_link_libraries(fm_storage_files PUBLIC fm_algo_mesh fm_algo_ssm fm_algo_p
 
 # storage: the daemon's MeasurementStore (SQLite C API) and its content-addressed scan files.
 # sqlite3.h is included only by storage/*.cpp and the internal sqlite_util.h (STYLE G11/G13).
-add_library(fm_storage measurement_store.cpp store_records.cpp migrations.cpp sqlite_util.cpp content_files.cpp
+add_library(fm_storage measurement_store.cpp store_records.cpp migrations.cpp sqlite_util.cpp content_files.cpp file_ops.cpp
   sha256.cpp)
 target_link_libraries(fm_storage PUBLIC fm_algo_core PRIVATE SQLite::SQLite3 fm_warnings)

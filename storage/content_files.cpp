@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <system_error>
 
+#include "storage/file_ops.h"
 #include "storage/sha256.h"
 
 namespace fm::storage {
@@ -19,7 +20,7 @@ Error io_error(std::string what, int err) { return make_error(ErrorCode::kIo, wi
 // Returns 0 or the errno of the failed write().
 int write_all(int fd, std::string_view bytes) noexcept {
   while (!bytes.empty()) {
-    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    const ssize_t n = file_ops().write(fd, bytes.data(), bytes.size());
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) return errno;
     bytes.remove_prefix(static_cast<std::size_t>(n));
@@ -55,14 +56,14 @@ std::string with_errno(std::string what, int err) {
 
 UniqueFd& UniqueFd::operator=(UniqueFd&& o) noexcept {
   if (this != &o) {
-    if (fd_ >= 0) ::close(fd_);
+    if (fd_ >= 0) file_ops().close(fd_);
     fd_ = o.release();
   }
   return *this;
 }
 
 UniqueFd::~UniqueFd() {
-  if (fd_ >= 0) ::close(fd_);
+  if (fd_ >= 0) file_ops().close(fd_);
 }
 
 Result<FileLock> FileLock::acquire(int fd, Mode mode, std::string_view where) {
@@ -78,7 +79,7 @@ FileLock::~FileLock() {
 }
 
 Result<std::string> hash_file(const std::filesystem::path& path) {
-  UniqueFd fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  UniqueFd fd(file_ops().open(path.c_str(), O_RDONLY | O_CLOEXEC, 0));
   if (fd.get() < 0) {
     if (errno == ENOENT) return make_error(ErrorCode::kNotFound, "store: file " + quote_path(path) + " is missing");
     return io_error("open " + quote_path(path), errno);
@@ -100,30 +101,31 @@ Status put_content_file(const std::filesystem::path& dir, const std::string& has
   std::filesystem::path final_path = dir / (hash + "." + std::string(ext));
   if (auto existing = hash_file(final_path); existing && *existing == hash) return {};  // reuse
   std::string tmp = (dir / ".tmp-XXXXXX").native();
-  UniqueFd fd(::mkostemp(tmp.data(), O_CLOEXEC));  // mode 0600: face meshes are biometric data
+  const FileOps& ops = file_ops();
+  UniqueFd fd(ops.mkostemp(tmp.data(), O_CLOEXEC));  // mode 0600: face meshes are biometric data
   if (fd.get() < 0) return io_error("create a temp file in " + quote_path(dir), errno);
   auto fail = [&](const char* step, int err) {
-    ::unlink(tmp.c_str());
+    ops.unlink(tmp.c_str());
     return io_error(std::string(step) + " " + quote_path(tmp) + " for " + quote_path(final_path), err);
   };
   if (const int err = write_all(fd.get(), bytes); err != 0) return fail("write", err);
-  if (::fsync(fd.get()) != 0) return fail("fsync", errno);
-  if (::close(fd.release()) != 0) return fail("close", errno);
-  if (::rename(tmp.c_str(), final_path.c_str()) != 0) return fail("rename", errno);
+  if (ops.fsync(fd.get()) != 0) return fail("fsync", errno);
+  if (ops.close(fd.release()) != 0) return fail("close", errno);
+  if (ops.rename(tmp.c_str(), final_path.c_str(), 0) != 0) return fail("rename", errno);
   return {};
 }
 
 Status sync_directory(const std::filesystem::path& dir) {
-  UniqueFd fd(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  UniqueFd fd(file_ops().open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC, 0));
   if (fd.get() < 0) return io_error("open directory " + quote_path(dir), errno);
-  if (::fsync(fd.get()) != 0) return io_error("fsync directory " + quote_path(dir), errno);
+  if (file_ops().fsync(fd.get()) != 0) return io_error("fsync directory " + quote_path(dir), errno);
   return {};
 }
 
 Status sync_file(const std::filesystem::path& path) {
-  UniqueFd fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  UniqueFd fd(file_ops().open(path.c_str(), O_RDONLY | O_CLOEXEC, 0));
   if (fd.get() < 0) return io_error("open " + quote_path(path), errno);
-  if (::fsync(fd.get()) != 0) return io_error("fsync " + quote_path(path), errno);
+  if (file_ops().fsync(fd.get()) != 0) return io_error("fsync " + quote_path(path), errno);
   return {};
 }
 

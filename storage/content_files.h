@@ -11,7 +11,7 @@
 
 namespace fm::storage {
 
-// An open file descriptor, closed on destruction.
+// An open file descriptor, closed on destruction (through file_ops(), storage/file_ops.h).
 class UniqueFd {
  public:
   UniqueFd() noexcept = default;

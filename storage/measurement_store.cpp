@@ -4,7 +4,6 @@
 
 #include <fcntl.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <array>
 #include <cerrno>
@@ -19,6 +18,7 @@
 #include <utility>
 
 #include "algo/core/assert.h"
+#include "storage/file_ops.h"
 #include "storage/migrations.h"
 #include "storage/store_impl.h"
 
@@ -253,7 +253,7 @@ void remove_partial_backups(const fs::path& dir) {
     const std::size_t at = name.rfind(kPartialBackupSuffix);
     if (at == std::string::npos || at == 0) continue;
     const std::string_view rest = std::string_view(name).substr(at + std::strlen(kPartialBackupSuffix));
-    if (rest.empty() || rest == "-journal" || rest == "-wal" || rest == "-shm") (void)::unlink(it->path().c_str());
+    if (rest.empty() || rest == "-journal" || rest == "-wal" || rest == "-shm") (void)file_ops().unlink(it->path().c_str());
   }
 }
 
@@ -278,7 +278,7 @@ Result<int> remove_orphans(const MeasurementStore::Impl& s, bool& checked) {
     const fs::file_status st = it->symlink_status(ec);
     if (ec || fs::is_directory(st)) continue;  // leave directories alone
     if (referenced.count(it->path().filename().native()) > 0) continue;
-    if (::unlink(it->path().c_str()) != 0) return io_error("remove orphan " + quote_path(it->path()), errno);
+    if (file_ops().unlink(it->path().c_str()) != 0) return io_error("remove orphan " + quote_path(it->path()), errno);
     ++removed;
   }
   if (ec) return make_error(ErrorCode::kIo, "store: list " + quote_path(s.files_dir) + ": " + ec.message());
@@ -291,7 +291,7 @@ Result<int> remove_orphans(const MeasurementStore::Impl& s, bool& checked) {
 
 Status open_lock_file(MeasurementStore::Impl& s) {
   const fs::path lock_path = s.cfg.state_dir / "files.lock";
-  s.lock_fd = UniqueFd(::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600));
+  s.lock_fd = UniqueFd(file_ops().open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600));
   if (s.lock_fd.get() < 0) return io_error("open " + quote_path(lock_path), errno);
   return {};
 }
@@ -448,8 +448,7 @@ class CreatedFile {
   explicit CreatedFile(fs::path p) : path_(std::move(p)) {}
   ~CreatedFile() {
     if (path_.empty()) return;
-    std::error_code ec;
-    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) fs::remove(path_.native() + suffix, ec);
+    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) (void)file_ops().unlink((path_.native() + suffix).c_str());
   }
   CreatedFile(const CreatedFile&) = delete;
   CreatedFile& operator=(const CreatedFile&) = delete;
@@ -496,10 +495,11 @@ Result<std::uint64_t> MeasurementStore::backup_to(const fs::path& dest) const {
     // Written under dest.partial and renamed when whole: a crash never leaves a half-written copy
     // under the final name (what a .partial holds is never a finished backup: removed here and by open()).
     const fs::path partial = dest.native() + kPartialBackupSuffix;
-    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) (void)::unlink((partial.native() + suffix).c_str());
-    const int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
+    const FileOps& ops = file_ops();
+    for (const char* suffix : {"", "-journal", "-wal", "-shm"}) (void)ops.unlink((partial.native() + suffix).c_str());
+    const int fd = ops.open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
     if (fd < 0) return io_error("backup: create " + quote_path(partial), errno);
-    ::close(fd);
+    ops.close(fd);
     CreatedFile created(partial);
     {
       auto dest_db = sql::open_db(partial.native(), SQLITE_OPEN_READWRITE, "backup: open");
@@ -516,7 +516,7 @@ Result<std::uint64_t> MeasurementStore::backup_to(const fs::path& dest) const {
       if (!check_db) return std::move(check_db).error();
       if (Status ok = sql::quick_check(check_db->get(), partial.native()); !ok) return std::move(ok).error();
     }
-    if (::renameat2(AT_FDCWD, partial.c_str(), AT_FDCWD, dest.c_str(), RENAME_NOREPLACE) != 0) {
+    if (ops.rename(partial.c_str(), dest.c_str(), RENAME_NOREPLACE) != 0) {
       if (errno == EEXIST) {
         return make_error(ErrorCode::kInvalidArgument, "store: backup: " + quote_path(dest) + " already exists (never overwritten)");
       }

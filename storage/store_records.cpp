@@ -5,9 +5,8 @@
 #include <set>
 #include <utility>
 
-#include <unistd.h>
-
 #include "algo/core/assert.h"
+#include "storage/file_ops.h"
 #include "storage/measurement_store.h"
 #include "storage/store_impl.h"
 
@@ -461,7 +460,7 @@ Result<bool> MeasurementStore::delete_user(UserId id) {
       q.bind(1, std::string_view(hash));
       const int rc = q.step();
       if (rc != SQLITE_DONE) continue;  // still referenced, or unknown: keep it
-      removed |= ::unlink(file_path(hash, ext).c_str()) == 0;
+      removed |= file_ops().unlink(file_path(hash, ext).c_str()) == 0;
     }
     if (removed) (void)sync_directory(s.files_dir);
     return true;
