@@ -137,6 +137,7 @@ const std::vector<Key>& keys() {
     v.push_back(double_key("client_idle_timeout_s", &DaemonConfig::client_idle_timeout_s, 1, 86400));
     v.push_back(double_key("client_request_timeout_s", &DaemonConfig::client_request_timeout_s, 0.1, 3600));
     v.push_back(int_key("state_min_free_mb", &DaemonConfig::state_min_free_mb, 0, 1 << 30));
+    v.push_back(int_key("worker_nice", &DaemonConfig::worker_nice, 0, 19));
     v.push_back(int_key("client_output_limit_bytes", &DaemonConfig::client_output_limit_bytes, 65536, 1 << 30));
     v.push_back(int_key("scan_frames", &DaemonConfig::scan_frames, 10, 900));
     v.push_back(double_key("head_wait_s", &DaemonConfig::head_wait_s, 1, 600));

@@ -37,6 +37,7 @@ struct DaemonConfig {
   double sensor_timeout_s = 2.0;                       // no frame this long while capturing: sensor lost
   double replay_rate_hz = 30.0;                        // replay pacing; 0 = as fast as the pipeline takes frames
   int frame_ring = 4;                                  // frame buffers between the sensor and the worker
+  int worker_nice = 5;                                 // the scan pipeline's thread: this much below the loop
   std::string head_finder = "pose";                    // pose | roi
   std::string shape_model;                             // "" = the installed default (scan/model_files.h)
   std::string pose_model;                              // likewise

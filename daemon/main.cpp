@@ -216,7 +216,7 @@ int run(const DaemonConfig& cfg) {
     FrameRing ring(cfg.frame_ring, static_cast<std::size_t>(intr.width) * static_cast<std::size_t>(intr.height));
     auto wake = must(EventFd::create(), kExitInternal, "eventfd");
     scan::ScanModels models{&shape.model, face ? &face->model : nullptr};
-    Worker worker(WorkerConfig{cfg.scan_frames}, scan_config(cfg, sensor.info()), models, std::move(*opened), ring, wake);
+    Worker worker(WorkerConfig{cfg.scan_frames, cfg.worker_nice}, scan_config(cfg, sensor.info()), models, std::move(*opened), ring, wake);
     worker.start();
 
     auto loop = must(EventLoop::create(), kExitInternal, "event loop");

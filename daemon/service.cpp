@@ -257,6 +257,9 @@ void Service::on_client(int fd, std::uint32_t events) {
     if (!clients_.count(fd)) return;
   }
   if (events & (EPOLLIN | EPOLLHUP | EPOLLERR | EPOLLRDHUP)) {
+    // One read per wake-up: the loop is level-triggered, so what is left comes back at the next
+    // epoll_wait, after the other clients' turns. Reading on until EAGAIN let one fast client
+    // (it sends its next request as soon as it has the reply) or a 10 MB line hold the loop.
     char buf[16384];
     for (;;) {
       const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
@@ -280,7 +283,7 @@ void Service::on_client(int fd, std::uint32_t events) {
           close_client(fd);
           return;
         }
-        continue;
+        return;
       }
       if (n == 0) {  // the peer closed its end: replies already queued are dropped with it
         close_client(fd);

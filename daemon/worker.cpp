@@ -2,8 +2,14 @@
 
 #include <malloc.h>
 #include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 
 #include "daemon/log.h"
 #include "scan/scan_json.h"
@@ -105,6 +111,22 @@ bool Worker::stopping() const noexcept { return stop_requested_.load(std::memory
 
 void Worker::run() {
   (void)::pthread_setname_np(::pthread_self(), "fm-worker");  // ps, top, gdb and the hang test find it
+  // The worker computes, the loop answers: when both want the same core the loop should win,
+  // or a reply waits behind a slice of ICP or Poisson. SCHED_BATCH (the worker never preempts
+  // the loop on a wake-up) and cfg_.nice added to the daemon's own nice value (the unit runs it
+  // at Nice=-5, so the worker is at 0, level with the board's other jobs, and the loop above
+  // them). Alone, the worker still has the whole core. Figures: README "Reliability" (50
+  // clients on 2 cores). Lowering one's own priority needs no privilege (nice is per thread).
+  const sched_param batch{};
+  if (const int err = ::pthread_setschedparam(::pthread_self(), SCHED_BATCH, &batch); err != 0) {
+    log(LogLevel::kWarning, "worker: SCHED_BATCH: %s; the loop may wait behind the scan pipeline", std::strerror(err));
+  }
+  errno = 0;
+  const int base = ::getpriority(PRIO_PROCESS, 0);  // this thread's, inherited from the loop's
+  const int nice = std::min(19, (errno == 0 ? base : 0) + cfg_.nice);
+  if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), nice) != 0) {
+    log(LogLevel::kWarning, "worker: nice %d: %s; the loop may wait behind the scan pipeline", nice, std::strerror(errno));
+  }
   for (;;) {
     Command c = commands_.pop();
     heartbeat_.fetch_add(1, std::memory_order_relaxed);

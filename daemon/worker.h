@@ -75,6 +75,7 @@ struct WorkerEvent {
 
 struct WorkerConfig {
   int scan_frames = 150;
+  int nice = 5;  // added to the daemon's nice value for the worker thread, SCHED_BATCH: Worker::run
   std::size_t queue_capacity = 32;
 };
 

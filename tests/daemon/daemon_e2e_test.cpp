@@ -3,6 +3,7 @@
 // must equal what the shared pipeline gives in-process on the same recording.
 #include <grp.h>
 #include <signal.h>
+#include <sched.h>
 #include <sys/ptrace.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -698,6 +699,45 @@ TEST(Daemon, AHungWorkerStopsTheWatchdogWhileTheSocketStillAnswers) {
   ASSERT_EQ(::ptrace(PTRACE_DETACH, worker, nullptr, nullptr), 0) << std::strerror(errno);
   EXPECT_TRUE(notify.wait_for("WATCHDOG=1", T(5))) << "the pings resume once the worker runs";
   EXPECT_EQ(d.terminate(T(30)), 0);
+}
+
+// A thread's scheduling policy and nice value from /proc (fields 41 and 19 of its stat, counted
+// after the command's closing parenthesis, which may itself hold spaces).
+std::pair<int, int> policy_and_nice(pid_t pid, pid_t tid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/task/" + std::to_string(tid) + "/stat");
+  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::istringstream rest(s.substr(s.rfind(')') + 2));  // field 3 on
+  std::vector<std::string> fields(3);  // fields[k] is field k
+  for (std::string x; rest >> x;) fields.push_back(x);
+  if (fields.size() <= 41) return {-1, -100};
+  return {std::stoi(fields[41]), std::stoi(fields[19])};
+}
+
+// The scan pipeline yields the core to the socket's loop (issue 20 section 4: the p99 latency
+// while a scan is processed): the worker thread runs SCHED_BATCH worker_nice below the loop
+// thread, which keeps the daemon's own priority (here 0: the unit's Nice=-5 is not applied).
+TEST(Daemon, TheScanWorkerRunsBelowTheSocketsLoop) {
+  for (const int nice : {5, 3}) {
+    TempDir dir;
+    DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+    if (nice != 5) o.settings.push_back("worker_nice=" + std::to_string(nice));
+    Daemon d(o);
+    ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+    pid_t worker = -1;
+    std::pair<int, int> w{-1, -100};
+    for (int i = 0; i < 250 && w.second != nice; ++i) {  // the thread names itself and sets them as it starts
+      if (worker <= 0) worker = thread_named(d.pid(), "fm-worker");
+      if (worker > 0) w = policy_and_nice(d.pid(), worker);
+      if (w.second != nice) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_GT(worker, 0) << "no thread named fm-worker";
+    EXPECT_EQ(w.first, SCHED_BATCH) << "worker_nice " << nice;
+    EXPECT_EQ(w.second, nice);
+    const std::pair<int, int> loop = policy_and_nice(d.pid(), d.pid());
+    EXPECT_EQ(loop.first, SCHED_OTHER);
+    EXPECT_EQ(loop.second, 0);
+    EXPECT_EQ(d.terminate(T(30)), 0);
+  }
 }
 
 TEST(Daemon, DefaultSocketIsForItsGroupOnlyAndTheWatchdogIsFed) {

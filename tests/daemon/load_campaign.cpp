@@ -11,7 +11,8 @@
 // resident memory bounded after the cycles. Printed: requests, p50/p99/max latency (all, and
 // during processing), the hostile clients' fates, descriptors and memory.
 //
-//   fm_load_campaign [--clients N] [--scans S] [--connects M] [--latency-goal-ms L]
+//   fm_load_campaign [--clients N] [--scans S] [--connects M] [--latency-goal-ms L] [--set key=value]...
+// --set passes a daemon setting (facemorphd.conf's keys), e.g. --set worker_nice=0 to compare.
 // With --latency-goal-ms the p99 during processing must also be within L (the long run's goal,
 // `make load-campaign`; make test runs a short form without it: no wall-clock limit in a test).
 #include <poll.h>
@@ -97,7 +98,7 @@ struct Sample {
   double at_s, latency_ms;
 };
 
-int run(int clients, int scans, int connects, double latency_goal_ms) {
+int run(int clients, int scans, int connects, double latency_goal_ms, const std::vector<std::string>& settings) {
   TempDir dir;
   int failures = 0;
   auto fail = [&](const std::string& what) {
@@ -110,6 +111,7 @@ int run(int clients, int scans, int connects, double latency_goal_ms) {
   o.settings.push_back(std::string("pose_model=") + FM_FACE_MODEL_FILE);
   o.settings.push_back("client_request_timeout_s=3");
   o.settings.push_back("client_output_limit_bytes=65536");
+  for (const std::string& s : settings) o.settings.push_back(s);
   NotifyListener notify(dir.path() / "notify.sock");
   Daemon d(o, &notify);
   if (!d.wait_ready(T(60))) {
@@ -272,6 +274,10 @@ int run(int clients, int scans, int connects, double latency_goal_ms) {
   std::printf("latency ms: all p50 %.2f p99 %.2f max %.2f; while processing p50 %.2f p99 %.2f max %.2f\n",
               percentile(all, 0.5), percentile(all, 0.99), percentile(all, 1.0), percentile(during, 0.5), p99_during,
               percentile(during, 1.0));
+  double processing_s = 0;
+  for (const auto& [a, b] : processing) processing_s += b - a;
+  std::printf("processing: %.2f s per scan under this load (mean of %zu)\n",
+              processing.empty() ? 0.0 : processing_s / static_cast<double>(processing.size()), processing.size());
   for (const std::string& f : fates) std::printf("hostile: %s\n", f.c_str());
   if (latency_goal_ms > 0 && p99_during > latency_goal_ms) {
     fail("p99 while processing " + std::to_string(p99_during) + " ms > goal " + std::to_string(latency_goal_ms) + " ms");
@@ -315,14 +321,16 @@ int run(int clients, int scans, int connects, double latency_goal_ms) {
 int main(int argc, char** argv) {
   int clients = 50, scans = 3, connects = 10000;
   double goal = 0;
+  std::vector<std::string> settings;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--clients" && i + 1 < argc) clients = std::atoi(argv[++i]);
     else if (a == "--scans" && i + 1 < argc) scans = std::atoi(argv[++i]);
     else if (a == "--connects" && i + 1 < argc) connects = std::atoi(argv[++i]);
     else if (a == "--latency-goal-ms" && i + 1 < argc) goal = std::atof(argv[++i]);
+    else if (a == "--set" && i + 1 < argc) settings.emplace_back(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: fm_load_campaign [--clients N] [--scans S] [--connects M] [--latency-goal-ms L]\n");
+      std::fprintf(stderr, "usage: fm_load_campaign [--clients N] [--scans S] [--connects M] [--latency-goal-ms L] [--set key=value]...\n");
       return 2;
     }
   }
@@ -330,5 +338,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "fm_load_campaign: 1 <= clients <= 60 (the daemon's default max_clients is 64), scans >= 1\n");
     return 2;
   }
-  return fm::test::run(clients, scans, connects, goal);
+  return fm::test::run(clients, scans, connects, goal, settings);
 }
