@@ -40,14 +40,6 @@ namespace {
 
 using json = nlohmann::json;
 
-double T(double s) { return s * test_timeout_scale(); }
-
-std::string file_bytes(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
 
 // The scan of a recording as `facemorph scan` takes it: the shared pipeline in-process.
 nlohmann::ordered_json in_process_scan(const fs::path& recording) {

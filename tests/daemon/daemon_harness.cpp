@@ -82,21 +82,15 @@ void retime(const fs::path& src, const fs::path& dst, double fps) {
 
 }  // namespace
 
-TempDir::TempDir() {
-  const char* base = std::getenv("TMPDIR");
-  std::string tmpl = std::string(base != nullptr && *base != '\0' ? base : "/tmp") + "/fm-daemon-test-XXXXXX";
-  if (::mkdtemp(tmpl.data()) == nullptr) std::abort();
-  path_ = tmpl;
-}
-
-TempDir::~TempDir() {
-  if (std::getenv("FM_TEST_KEEP") != nullptr) return;
-  std::error_code ec;
-  fs::remove_all(path_, ec);
+std::string file_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
 }
 
 const Recordings& recordings() {
-  static TempDir dir;
+  static TempDir dir("fm-daemon-test");
   static const Recordings r = [] {
     Recordings out;
     out.root = dir.path() / "recordings";

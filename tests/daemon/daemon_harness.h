@@ -14,22 +14,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/temp_dir.h"
+
 namespace fm::test {
 
 namespace fs = std::filesystem;
 
-// A directory removed at the end of the test (unless FM_TEST_KEEP is set).
-class TempDir {
- public:
-  TempDir();
-  ~TempDir();
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 // The recordings the tests replay, made once per test process:
 //   root/1-person  a generated head turning +-40 deg in 50 frames (the protocol, 3x faster)
@@ -130,5 +120,9 @@ class Client {
 DaemonOptions test_daemon(const fs::path& dir, const fs::path& sensor_dir);
 
 double test_timeout_scale();  // 1 on the host, more under an emulator (slower)
+inline double T(double seconds) { return seconds * test_timeout_scale(); }  // a timeout, scaled
+
+// The whole content of a file ("" if it cannot be read).
+std::string file_bytes(const fs::path& p);
 
 }  // namespace fm::test

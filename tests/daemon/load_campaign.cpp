@@ -17,7 +17,6 @@
 // `make load-campaign`; make test runs a short form without it: no wall-clock limit in a test).
 #include <poll.h>
 #include <sys/socket.h>
-#include <sys/un.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -32,6 +31,7 @@
 #include <vector>
 
 #include "daemon_harness.h"
+#include "tools/percentile.h"
 
 namespace fm::test {
 namespace {
@@ -39,7 +39,6 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-double T(double s) { return s * test_timeout_scale(); }
 double since(Clock::time_point t0, Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); }
 
 int open_fds(pid_t pid) {
@@ -61,19 +60,6 @@ long rss_kib(pid_t pid) {
   return -1;
 }
 
-// A raw connection for the hostile clients.
-int connect_raw(const fs::path& socket) {
-  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_un sa{};
-  sa.sun_family = AF_UNIX;
-  std::snprintf(sa.sun_path, sizeof sa.sun_path, "%s", socket.c_str());
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
 // Waits until the daemon closes `fd` (reads and discards what it sends); seconds waited, or -1.
 double wait_closed(int fd, double timeout_s) {
   const auto t0 = Clock::now();
@@ -87,12 +73,7 @@ double wait_closed(int fd, double timeout_s) {
   return -1;
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
-  return v[i];
-}
+using tools::percentile;
 
 struct Sample {
   double at_s, latency_ms;
@@ -165,7 +146,8 @@ int run(int clients, int scans, int connects, double latency_goal_ms, const std:
   };
   std::thread hostile([&] {
     {  // a byte a second, never a newline: closed by client_request_timeout_s (3 s here)
-      const int fd = connect_raw(o.socket);
+      Client h(o.socket);
+      const int fd = h.fd();
       const auto a = Clock::now();
       bool closed = false;
       for (int i = 0; i < 12 && !closed; ++i) {
@@ -179,10 +161,10 @@ int run(int clients, int scans, int connects, double latency_goal_ms, const std:
       const double s = since(a, Clock::now());
       if (!closed) fail("the one-byte-a-second client was not disconnected within 12 s");
       fate("one byte a second, no newline: disconnected after " + std::to_string(s).substr(0, 4) + " s");
-      ::close(fd);
     }
     {  // 10 MB without a newline: too_large at 64 KiB, closed
-      const int fd = connect_raw(o.socket);
+      Client h(o.socket);
+      const int fd = h.fd();
       const std::string chunk(1 << 20, 'x');
       std::size_t sent = 0;
       for (int i = 0; i < 10; ++i) {
@@ -193,18 +175,18 @@ int run(int clients, int scans, int connects, double latency_goal_ms, const std:
       const double s = wait_closed(fd, T(10));
       if (s < 0) fail("the 10 MB client was not disconnected");
       fate("10 MB without a newline: disconnected after " + std::to_string(sent >> 10) + " KiB sent");
-      ::close(fd);
     }
     {  // starts a request and goes silent
-      const int fd = connect_raw(o.socket);
-      (void)::send(fd, "{\"v\":1,", 7, MSG_NOSIGNAL);
+      Client h(o.socket);
+      const int fd = h.fd();
+      h.send_raw("{\"v\":1,");
       const double s = wait_closed(fd, T(10));
       if (s < 0) fail("the silent half-request was not disconnected");
       fate("half a request, then silence: disconnected after " + std::to_string(s).substr(0, 4) + " s");
-      ::close(fd);
     }
     {  // sends requests and never reads: closed when 64 KiB of replies wait for it
-      const int fd = connect_raw(o.socket);
+      Client h(o.socket);
+      const int fd = h.fd();
       std::string many;
       for (int i = 0; i < 4000; ++i) many += "{\"v\":1,\"op\":\"status\"}\n";
       for (int i = 0; i < 50; ++i) {
@@ -213,7 +195,6 @@ int run(int clients, int scans, int connects, double latency_goal_ms, const std:
       const double s = wait_closed(fd, T(10));
       if (s < 0) fail("the client that never reads was not disconnected");
       fate("sends and never reads: disconnected");
-      ::close(fd);
     }
   });
 

@@ -17,33 +17,17 @@
 
 #include "drivers/depth/fakenect_recording.h"
 #include "tests/fuzz/fuzz_target.h"
+#include "tests/support/temp_dir.h"
 
 namespace fm::fuzz_fakenect {
 namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "fm-fuzz-fakenect-XXXXXX").string();
-    FM_FUZZ_CHECK(::mkdtemp(tmpl.data()) != nullptr);
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using fm::test::TempDir;  // tests/support/temp_dir.h
 
 const fs::path& scratch_dir() {
-  static const TempDir dir;
+  static const TempDir dir("fm-fuzz-fakenect");
   return dir.path();
 }
 

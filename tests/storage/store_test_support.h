@@ -19,32 +19,13 @@
 #include <vector>
 
 #include "storage/measurement_store.h"
+#include "tests/support/temp_dir.h"
 
 namespace fm::storage::test {
 
 namespace fs = std::filesystem;
 
-// A fresh directory under $TMPDIR (or /tmp), removed with its contents afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const char* env = std::getenv("TMPDIR");
-    std::string tmpl = std::string(env != nullptr && *env != '\0' ? env : "/tmp") + "/fm_store_test_XXXXXX";
-    const char* made = ::mkdtemp(tmpl.data());
-    if (made == nullptr) ADD_FAILURE() << "mkdtemp " << tmpl << " failed";
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using fm::test::TempDir;  // tests/support/temp_dir.h
 
 inline StoreConfig config_for(const fs::path& state_dir) {
   StoreConfig cfg;
