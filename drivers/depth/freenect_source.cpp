@@ -1,5 +1,6 @@
 #include "drivers/depth/freenect_source.h"
 
+#include <dlfcn.h>
 #include <libfreenect.h>
 #include <sys/time.h>
 
@@ -116,6 +117,31 @@ Result<ContextPtr> init_context(bool use_motor) {
 int freenect_device_count() noexcept {
   auto ctx = init_context(false);
   return ctx ? freenect_num_devices(ctx->get()) : 0;
+}
+
+std::vector<FreenectDeviceInfo> list_freenect_devices() {
+  std::vector<FreenectDeviceInfo> out;
+  auto ctx = init_context(false);
+  if (!ctx) return out;
+  const int n = freenect_num_devices(ctx->get());
+  for (int i = 0; i < n; ++i) out.push_back(FreenectDeviceInfo{i, {}});
+  // Not in fakenect's libfreenect: found at run time, else the devices stay serial-less.
+  using ListFn = int (*)(freenect_context*, freenect_device_attributes**);
+  using FreeFn = void (*)(freenect_device_attributes*);
+  auto* list = reinterpret_cast<ListFn>(dlsym(RTLD_DEFAULT, "freenect_list_device_attributes"));
+  auto* free_list = reinterpret_cast<FreeFn>(dlsym(RTLD_DEFAULT, "freenect_free_device_attributes"));
+  if (list == nullptr || free_list == nullptr) return out;
+  freenect_device_attributes* attrs = nullptr;
+  const int m = list(ctx->get(), &attrs);
+  if (m >= 0) {
+    out.clear();
+    int i = 0;
+    for (const freenect_device_attributes* a = attrs; a != nullptr; a = a->next, ++i) {
+      out.push_back(FreenectDeviceInfo{i, a->camera_serial != nullptr ? a->camera_serial : ""});
+    }
+  }
+  if (attrs != nullptr) free_list(attrs);
+  return out;
 }
 
 Result<std::unique_ptr<DepthSource>> make_freenect_source(const FreenectConfig& cfg) {

@@ -9,6 +9,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "drivers/depth/depth_source.h"
 
@@ -27,5 +28,16 @@ Result<std::unique_ptr<DepthSource>> make_freenect_source(const FreenectConfig& 
 
 // Kinects libfreenect sees now (0 if it cannot be initialised).
 int freenect_device_count() noexcept;
+
+// A Kinect libfreenect sees: its index and camera serial (freenect_list_device_attributes).
+// The serial is empty when the library gives none: libfreenect's fakenect build has no
+// freenect_list_device_attributes (it is looked up at run time, so that the same binary runs
+// under it), and lists its one recording by index only.
+struct FreenectDeviceInfo {
+  int index = 0;
+  std::string camera_serial;
+};
+// The Kinects libfreenect sees now, in its order (empty if it cannot be initialised).
+std::vector<FreenectDeviceInfo> list_freenect_devices();
 
 }  // namespace fm
