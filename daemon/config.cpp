@@ -102,10 +102,10 @@ const std::vector<Key>& keys() {
     std::vector<Key> v;
     v.push_back({"sensor",
                  [](DaemonConfig& c, std::string_view key, std::string_view val) -> Status {
-                   const bool ok = val == "auto" || val == "freenect" || val.starts_with("freenect:") || val == "openni2" ||
+                   const bool ok = val == "auto" || val.starts_with("auto:") || val == "freenect" || val.starts_with("freenect:") || val == "openni2" ||
                                    val.starts_with("openni2:") || (val.starts_with("replay:") && val.size() > 7) ||
                                    (val.starts_with("oni:") && val.size() > 4);
-                   if (!ok) return bad(key, val, "must be replay:DIR, oni:FILE, freenect[:SERIAL], openni2[:URI] or auto");
+                   if (!ok) return bad(key, val, "must be replay:DIR, oni:FILE, freenect[:SERIAL], openni2[:URI] or auto[:SERIAL]");
                    c.sensor = std::string(val);
                    return {};
                  },

@@ -19,7 +19,7 @@ namespace fm::daemon {
 inline constexpr const char* kDefaultConfigPath = "/etc/facemorph/facemorphd.conf";
 
 struct DaemonConfig {
-  std::string sensor = "auto";                        // replay:DIR | oni:FILE | freenect[:SERIAL] | openni2[:URI] | auto
+  std::string sensor = "auto";                        // replay:DIR | oni:FILE | freenect[:SERIAL] | openni2[:URI] | auto[:SERIAL]
   std::string intrinsics;                             // "" = the recording's or the defaults; else a calibration file
   std::string state_dir = "/var/lib/facemorph";       // database, meshes, backups
   std::string socket = "/run/facemorph/facemorphd.sock";

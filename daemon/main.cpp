@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   bool foreground = false, check = false;
   auto* config_opt = app.add_option("--config", config_path, "configuration file")->capture_default_str();
-  app.add_option("--sensor", sensor, "replay:DIR | oni:FILE | freenect[:SERIAL] | openni2[:URI] | auto (overrides the file)");
+  app.add_option("--sensor", sensor, "replay:DIR | oni:FILE | freenect[:SERIAL] | openni2[:URI] | auto[:SERIAL] (overrides the file)");
   app.add_option("--state-dir", state_dir, "database, meshes and backups (overrides the file)");
   app.add_option("--socket", socket, "Unix socket path (overrides the file)");
   app.add_option("-o,--set", overrides, "KEY=VALUE: any configuration key (overrides the file)");

@@ -19,7 +19,42 @@ bool same_format(const SensorInfo& a, const SensorInfo& b) {
          x.cx == y.cx && x.cy == y.cy;
 }
 
+std::string describe(const SeenDevice& d) {
+  std::string s = std::string(library_name(d.library)) + " " + (d.model.empty() ? "device" : d.model);
+  if (!d.id.empty()) {
+    s += (d.library == SeenDevice::Library::kFreenect ? " serial " : " ") + d.id;
+  } else if (d.library == SeenDevice::Library::kFreenect) {
+    s += " (device " + std::to_string(d.index) + ")";
+  }
+  return s;
+}
+
 }  // namespace
+
+const char* library_name(SeenDevice::Library l) noexcept {
+  return l == SeenDevice::Library::kFreenect ? "libfreenect" : "OpenNI2";
+}
+
+std::vector<SeenDevice> auto_candidates(std::span<const SeenDevice> seen, std::string_view preferred) {
+  std::vector<SeenDevice> out;
+  const auto is_preferred = [&](const SeenDevice& d) { return !preferred.empty() && d.id == preferred; };
+  for (const SeenDevice& d : seen) {
+    if (is_preferred(d)) out.push_back(d);
+  }
+  if (!preferred.empty() && out.empty()) {
+    SeenDevice u;
+    u.library = SeenDevice::Library::kOpenNi2;
+    u.id = std::string(preferred);
+    u.listed = false;
+    out.push_back(u);
+  }
+  for (const auto lib : {SeenDevice::Library::kFreenect, SeenDevice::Library::kOpenNi2}) {
+    for (const SeenDevice& d : seen) {
+      if (d.library == lib && !is_preferred(d)) out.push_back(d);
+    }
+  }
+  return out;
+}
 
 Result<SensorManager> SensorManager::open(const std::string& spec, const std::string& intrinsics_file) {
   SensorManager m;
@@ -28,6 +63,21 @@ Result<SensorManager> SensorManager::open(const std::string& spec, const std::st
     auto K = read_intrinsics_file(intrinsics_file);
     if (!K) return std::move(K).error();
     m.replay_.intrinsics = *K;
+  }
+  if (spec == "auto" || spec.starts_with("auto:")) {
+    m.live_ = true;
+    m.auto_ = true;
+    m.kind_ = Kind::kFreenect;
+    m.preferred_ = spec.size() > 5 ? spec.substr(5) : std::string();
+    // Until a device is taken: the Kinect v1's format (see the header).
+    m.info_.model = "kinect1";
+    m.info_.source = spec;
+    if (m.replay_.intrinsics) {
+      m.info_.intrinsics = *m.replay_.intrinsics;
+      m.info_.intrinsics_source = "given";
+    }
+    (void)m.open_auto(true);  // none now: the service retries
+    return m;
   }
   const bool freenect = spec == "freenect" || spec.starts_with("freenect:");
   const bool openni2 = spec == "openni2" || spec.starts_with("openni2:");
@@ -93,7 +143,7 @@ Result<SensorManager> SensorManager::open(const std::string& spec, const std::st
   }
   if (!spec.starts_with("replay:")) {
     return make_error(ErrorCode::kUnsupported,
-                      "sensor '" + spec + "': use replay:DIR, oni:FILE, freenect[:SERIAL] or openni2[:URI] (auto is not in this build yet, issue 17)");
+                      "sensor '" + spec + "': use replay:DIR, oni:FILE, freenect[:SERIAL], openni2[:URI] or auto[:SERIAL]");
   }
   const fs::path dir = spec.substr(7);
   std::error_code ec;
@@ -153,8 +203,96 @@ Result<std::unique_ptr<DepthSource>> SensorManager::open_live() const {
   return make_freenect_source(fc);
 }
 
+std::vector<SeenDevice> SensorManager::enumerate() {
+  std::vector<SeenDevice> all;
+  for (const FreenectDeviceInfo& k : list_freenect_devices()) {
+    SeenDevice d;
+    d.library = SeenDevice::Library::kFreenect;
+    d.model = "Kinect v1";
+    d.id = k.camera_serial;
+    d.index = k.index;
+    all.push_back(std::move(d));
+  }
+  if (auto list = list_openni2_devices(); list) {  // OpenNI2 that cannot initialise lists nothing
+    for (const OpenNi2DeviceInfo& o : *list) {
+      SeenDevice d;
+      d.library = SeenDevice::Library::kOpenNi2;
+      d.model = o.vendor + (o.vendor.empty() || o.name.empty() ? "" : " ") + o.name;
+      d.id = o.uri;
+      d.usb_vendor_id = o.usb_vendor_id;
+      d.usb_product_id = o.usb_product_id;
+      all.push_back(std::move(d));
+    }
+  }
+  seen_total_ = all.size();
+  seen_.assign(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(std::min(all.size(), kAutoSeenMax)));
+  return all;
+}
+
+Status SensorManager::open_auto(bool at_start) {
+  const std::vector<SeenDevice> all = enumerate();
+  std::string failed, refused;
+  char format[120];
+  for (const SeenDevice& d : auto_candidates(all, preferred_)) {
+    const bool openni2 = d.library == SeenDevice::Library::kOpenNi2;
+    const DepthEncoding enc = openni2 ? DepthEncoding::kMillimetres : DepthEncoding::kKinectDisparity11;
+    std::snprintf(format, sizeof format, "%dx%d %s", info_.intrinsics.width, info_.intrinsics.height,
+                  depth_encoding_name(info_.encoding));
+    const std::string restart =
+        std::string(", but the scans were set up at start for ") + format + " frames: restart facemorphd with it plugged in";
+    if (!at_start && enc != info_.encoding) {
+      if (d.listed && refused.empty()) refused = "auto: found " + describe(d) + restart;
+      continue;
+    }
+    Result<std::unique_ptr<DepthSource>> src = make_error(ErrorCode::kNotFound, "");
+    if (openni2) {
+      OpenNi2Config oc;
+      oc.uri = d.id;
+      src = make_openni2_source(oc);
+    } else {
+      FreenectConfig fc;
+      fc.serial = d.id;
+      fc.index = d.index;
+      src = make_freenect_source(fc);
+    }
+    if (!src) {
+      if (d.listed && failed.empty()) failed = "auto: " + describe(d) + ": " + src.error().message;
+      continue;
+    }
+    const SensorInfo before = info_;
+    if (at_start && openni2) {  // its format for the scan buffers, as openni2[:URI] at start
+      info_ = (*src)->info();
+      if (replay_.intrinsics) {
+        info_.intrinsics = before.intrinsics;
+        info_.intrinsics_source = before.intrinsics_source;
+      }
+    }
+    if (!fits((*src)->info())) {
+      const Intrinsics& k = (*src)->info().intrinsics;
+      info_ = before;
+      if (refused.empty()) {
+        refused = "auto: found " + describe(d) + " (" + std::to_string(k.width) + "x" + std::to_string(k.height) + ")" +
+                  (at_start ? ", but its frame size differs from the given intrinsics'" : restart + ", or set intrinsics");
+      }
+      continue;
+    }
+    kind_ = openni2 ? Kind::kOpenNi2 : Kind::kFreenect;
+    serial_ = d.id;
+    chosen_ = d;
+    if (chosen_->model.empty()) chosen_->model = (*src)->info().model;
+    current_ = std::move(*src);
+    last_error_.clear();
+    return {};
+  }
+  last_error_ = !refused.empty()  ? refused
+                : !failed.empty() ? failed
+                                  : "auto: neither libfreenect nor OpenNI2 sees a device";
+  return make_error(refused.empty() ? ErrorCode::kNotFound : ErrorCode::kUnsupported, last_error_);
+}
+
 Status SensorManager::try_open() {
   if (!live_ || current_) return {};
+  if (auto_) return open_auto(false);
   auto src = open_live();
   if (!src) {
     last_error_ = src.error().message;

@@ -492,10 +492,13 @@ void Service::watch_sensor() {
 void Service::on_sensor_retry() {
   (void)sensor_retry_->consume();
   if (sensor_.available()) return;
+  const std::string before = sensor_.last_error();
   if (sensor_.try_open()) {
     log(LogLevel::kNotice, "the sensor is back");
     watch_sensor();
     show_leds(base_led_state());
+  } else if (sensor_.last_error() != before) {
+    log(LogLevel::kWarning, "no sensor (%s)", sensor_.last_error().c_str());  // e.g. auto found one it cannot take
   }
 }
 
@@ -732,6 +735,24 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
                  {"live", sensor_.is_live()},
                  {"available", sensor_.available()}};
   if (!sensor_.available()) j["sensor"]["last_error"] = sensor_.last_error();
+  if (sensor_.is_auto()) {
+    // What auto found: the device taken (the last one, after a loss) and the last enumeration.
+    const auto device_json = [](const SeenDevice& d) {
+      ojson o{{"library", library_name(d.library)}, {"model", d.model}, {"id", d.id}};
+      if (d.library == SeenDevice::Library::kFreenect) o["index"] = d.index;
+      if (d.usb_vendor_id != 0 || d.usb_product_id != 0) {
+        char usb[16];
+        std::snprintf(usb, sizeof usb, "%04x:%04x", d.usb_vendor_id, d.usb_product_id);
+        o["usb"] = usb;
+      }
+      return o;
+    };
+    ojson a{{"preferred", sensor_.auto_preferred()}, {"devices_seen", sensor_.auto_seen_total()}};
+    a["chosen"] = sensor_.auto_chosen() ? device_json(*sensor_.auto_chosen()) : ojson(nullptr);
+    a["devices"] = ojson::array();
+    for (const SeenDevice& d : sensor_.auto_seen()) a["devices"].push_back(device_json(d));
+    j["sensor"]["auto"] = std::move(a);
+  }
   if (si.gravity_cam) {
     constexpr double kDeg = 180.0 / 3.14159265358979323846;
     const Vec3& g = *si.gravity_cam;

@@ -181,9 +181,14 @@ target_compile_definitions(fm_test_scan PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SO
 
 if(FM_BUILD_DAEMON)
   fm_add_test(fm_test_daemon
-    SOURCES daemon/protocol_test.cpp daemon/config_test.cpp
+    SOURCES daemon/protocol_test.cpp daemon/config_test.cpp daemon/sensor_choice_test.cpp
     LIBS fm_daemon_lib fm_storage_files LABELS daemon)
   target_compile_definitions(fm_test_daemon PRIVATE FM_DEFAULT_CONFIG_FILE="${PROJECT_SOURCE_DIR}/systemd/facemorphd.conf")
+  # sensor=auto against the real libfreenect and OpenNI2, in-process (tests/daemon/sensor_auto_test.cpp).
+  fm_add_test(fm_test_sensor_auto
+    SOURCES daemon/sensor_auto_test.cpp
+    LIBS fm_daemon_lib LABELS daemon
+    NO_QEMU "OpenNI2's arm64 drivers, loaded from the sysroot under qemu-user, are not verified yet (issue 17 note): run it natively on the board")
 
   # The daemon end to end: the real facemorphd binary (through the emulator under qemu: the test
   # execs it, qemu-user does not run a foreign binary exec'ed from inside the guest by itself).

@@ -301,6 +301,16 @@ int main(int argc, char** argv) {
                     b["sensor"].value("spec", std::string()).c_str(), b["sensor"].value("model", std::string()).c_str(),
                     b.value("scans_finished", 0LL), b.value("frames_dropped_total", 0LL), b["memory"].value("vm_rss_kib", 0LL),
                     b["memory"].value("vm_hwm_kib", 0LL));
+        if (const json* a = b["sensor"].contains("auto") ? &b["sensor"]["auto"] : nullptr; a != nullptr && a->is_object()) {
+          // sensor=auto: what it took, and how many devices its last enumeration saw.
+          const json& ch = (*a)["chosen"];
+          std::printf("auto      %s; %lld device(s) seen\n",
+                      ch.is_object() ? (ch.value("library", std::string()) + " " + ch.value("model", std::string()) +
+                                        (ch.value("id", std::string()).empty() ? "" : " " + ch.value("id", std::string())))
+                                           .c_str()
+                                     : "nothing taken yet",
+                      a->value("devices_seen", 0LL));
+        }
         if (b.contains("storage") && b["storage"].is_object()) {
           const json& st = b["storage"];
           std::printf("storage   %lld MiB free%s\n", st.value("free_bytes", 0LL) >> 20,

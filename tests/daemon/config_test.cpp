@@ -63,6 +63,8 @@ TEST(Config, ParsesSettingsAndNamesTheBadLine) {
   EXPECT_NE(err("sensor = oni:\n"), "ok");
   EXPECT_EQ(err("sensor = oni:/tmp/a.oni\n"), "ok");
   EXPECT_EQ(err("sensor = openni2:Dummy\n"), "ok");
+  EXPECT_EQ(err("sensor = auto\n"), "ok");
+  EXPECT_EQ(err("sensor = auto:A00364A11700045A\n"), "ok");
   EXPECT_NE(err("geodesic = fast\n"), "ok");
   EXPECT_NE(err("state_dir =\n"), "ok");
   EXPECT_EQ(err("shape_model =\n"), "ok");  // empty = the default model

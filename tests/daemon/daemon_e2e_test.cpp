@@ -24,6 +24,7 @@
 
 #include "daemon_harness.h"
 #include "drivers/depth/fakenect_recording.h"
+#include "drivers/depth/freenect_source.h"
 #include "drivers/depth/openni2_source.h"
 #include "drivers/leds/led_table.h"
 #include "scan/model_files.h"
@@ -943,10 +944,17 @@ TEST(Daemon, ScansFromALiveOpenNi2DeviceThroughTheRing) {
   EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
 }
 
-TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
+// A real OpenNI2 device is plugged in. The DummyDevice does not count: OpenNI2 lists it once this
+// process opened it by its URI (dummy_oni records from it), and the daemon is another process.
+bool real_openni2_device() {
   auto devices = list_openni2_devices();
-  ASSERT_TRUE(devices.ok()) << devices.error().message;
-  if (!devices->empty()) GTEST_SKIP() << "a real OpenNI2 device is plugged in";
+  if (!devices.ok()) return false;
+  return std::any_of(devices->begin(), devices->end(), [](const OpenNi2DeviceInfo& d) { return d.uri != "Dummy"; });
+}
+
+TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
+  ASSERT_TRUE(list_openni2_devices().ok());
+  if (real_openni2_device()) GTEST_SKIP() << "a real OpenNI2 device is plugged in";
   TempDir dir;
   DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
   o.sensor = "openni2";
@@ -962,6 +970,137 @@ TEST(Daemon, AnAbsentOpenNi2DeviceIsNoSensorAndTheDaemonServesOn) {
   EXPECT_EQ(st["leds"]["state"], "sensor_missing") << st.dump();
   const long long u = c.call("user.add", {{"name", "Ann"}})["user_id"];
   EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+// sensor=auto (the default) through the real libraries: libfreenect's fakenect build stands in
+// for a plugged-in Kinect (it lists one device, without a serial: fakenect has no
+// freenect_list_device_attributes), OpenNI2's DummyDevice for an OpenNI2 device. What cannot be
+// tested here: OpenNI2 lists no device on these machines (its DummyDevice is never listed, only
+// opened by its URI, so auto takes it only as auto:Dummy), a Kinect with a real serial, and a
+// device plugged in while the daemon runs (tests/daemon/sensor_auto_test.cpp drives the
+// refusal of a device of the other kind in-process, where the Dummy can be made to be listed).
+bool no_real_sensor() { return !real_openni2_device() && freenect_device_count() == 0; }
+
+TEST(Daemon, AutoTakesTheKinectUnderFakenectAndStoresAScan) {
+  TempDir dir;
+  DaemonOptions o = fakenect_daemon(dir.path(), recordings().person_paced, 45);
+  o.sensor = "auto";
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  const json& s = st["sensor"];
+  EXPECT_EQ(s["spec"], "auto");
+  EXPECT_EQ(s["library"], "libfreenect") << s.dump();
+  EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
+  EXPECT_EQ(s["encoding"], "kinect_disparity11") << s.dump();
+  EXPECT_EQ(s["width"], 640);
+  const json& a = s["auto"];
+  ASSERT_TRUE(a.is_object()) << s.dump();
+  EXPECT_EQ(a["chosen"]["library"], "libfreenect") << a.dump();
+  EXPECT_EQ(a["chosen"]["model"], "Kinect v1") << a.dump();
+  EXPECT_EQ(a["chosen"]["index"], 0) << a.dump();
+  ASSERT_GE(a["devices_seen"].get<int>(), 1) << a.dump();
+  EXPECT_EQ(a["devices"][0]["library"], "libfreenect") << a.dump();
+  EXPECT_EQ(a["devices"][0]["id"], "") << a.dump();  // fakenect gives no serial
+  std::fprintf(stderr, "auto under fakenect: %s\n", s.dump().c_str());
+  const long long u = c.call("user.add", {{"name", "Ava"}})["user_id"];
+  (void)c.call("subscribe");
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false)) << d.log();
+  auto ev = c.event("scan", T(120));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  if (std::string(FM_EMULATOR).empty()) {
+    EXPECT_EQ((*ev)["outcome"], "stored") << ev->dump();
+    EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 1u);
+  }
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+TEST(Daemon, AutoPrefersItsSerialAndFallsBackToTheFirstKinect) {
+  TempDir dir;
+  // auto:Dummy: the DummyDevice (OpenNI2, by URI) before fakenect's Kinect, which is still listed.
+  {
+    fs::create_directories(dir.path() / "a");
+    DaemonOptions o = fakenect_daemon(dir.path() / "a", recordings().person_paced, 45);
+    o.sensor = "auto:Dummy";
+    Daemon d(o);
+    ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+    const json s = Client(o.socket).call("status")["sensor"];
+    EXPECT_EQ(s["library"], "OpenNI2") << s.dump();
+    EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
+    EXPECT_EQ(s["encoding"], "millimetres") << s.dump();
+    EXPECT_EQ(s["width"], kDummyW);
+    EXPECT_EQ(s["auto"]["preferred"], "Dummy");
+    EXPECT_EQ(s["auto"]["chosen"]["library"], "OpenNI2") << s.dump();
+    EXPECT_EQ(s["auto"]["chosen"]["id"], "Dummy") << s.dump();
+    EXPECT_EQ(s["auto"]["chosen"]["model"], "Table Tennis") << s.dump();  // the DummyDevice's vendor
+    ASSERT_GE(s["auto"]["devices"].size(), 1u) << s.dump();
+    EXPECT_EQ(s["auto"]["devices"][0]["library"], "libfreenect") << s.dump();
+    EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+  }
+  // A serial nobody has: the first Kinect.
+  {
+    fs::create_directories(dir.path() / "b");
+    DaemonOptions o = fakenect_daemon(dir.path() / "b", recordings().person_paced, 45);
+    o.sensor = "auto:NOSUCHSERIAL";
+    Daemon d(o);
+    ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+    const json s = Client(o.socket).call("status")["sensor"];
+    EXPECT_EQ(s["library"], "libfreenect") << s.dump();
+    EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
+    EXPECT_EQ(s["auto"]["preferred"], "NOSUCHSERIAL");
+    EXPECT_EQ(s["auto"]["chosen"]["library"], "libfreenect") << s.dump();
+    EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+  }
+}
+
+TEST(Daemon, AutoWithNothingPluggedInAssumesAKinectAndServesOn) {
+  if (!no_real_sensor()) GTEST_SKIP() << "a real Kinect or OpenNI2 device is plugged in";
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.sensor = "auto";
+  o.settings.push_back("leds=log");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json st = c.call("status");
+  const json& s = st["sensor"];
+  EXPECT_FALSE(s["available"].get<bool>()) << s.dump();
+  // OpenNI2's DummyDevice is not listed by enumerateDevices: auto without a SERIAL never takes it.
+  EXPECT_EQ(s.value("last_error", std::string()), "auto: neither libfreenect nor OpenNI2 sees a device") << s.dump();
+  EXPECT_EQ(s["encoding"], "kinect_disparity11");  // assumed until a device is taken
+  EXPECT_EQ(s["width"], 640);
+  EXPECT_TRUE(s["auto"]["chosen"].is_null()) << s.dump();
+  EXPECT_EQ(s["auto"]["devices_seen"], 0);
+  EXPECT_TRUE(s["auto"]["devices"].empty());
+  EXPECT_EQ(st["leds"]["state"], "sensor_missing") << st.dump();
+  const long long u = c.call("user.add", {{"name", "Ann"}})["user_id"];
+  EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
+  EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
+}
+
+TEST(Daemon, AutoDummyWithoutAKinectScansFromTheOpenNi2Device) {
+  if (!no_real_sensor()) GTEST_SKIP() << "a real Kinect or OpenNI2 device is plugged in";
+  TempDir dir;
+  DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
+  o.sensor = "auto:Dummy";
+  o.settings.push_back("head_wait_s=1");
+  Daemon d(o);
+  ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
+  Client c(o.socket);
+  const json s = c.call("status")["sensor"];
+  EXPECT_EQ(s["library"], "OpenNI2") << s.dump();
+  EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
+  EXPECT_EQ(s["auto"]["chosen"]["id"], "Dummy") << s.dump();
+  EXPECT_EQ(s["auto"]["devices_seen"], 0) << s.dump();  // listed by neither library: tried by its URI
+  const long long u = c.call("user.add", {{"name", "Dee"}})["user_id"];
+  (void)c.call("subscribe");
+  ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false)) << d.log();
+  auto ev = c.event("scan", T(60));
+  ASSERT_TRUE(ev.has_value()) << d.log();
+  EXPECT_NE((*ev)["outcome"], "stored");  // the Dummy's pattern is no head
+  EXPECT_GE(ev->value("frames_read", 0), 10) << ev->dump();
   EXPECT_EQ(d.terminate(T(30)), 0) << d.log();
 }
 
