@@ -17,7 +17,7 @@ step() {  # step NAME LOG command...
   local t0; t0=$(date +%s)
   /usr/bin/time -f "%e %U %S" -o "$out/.t" "$@" >"$log" 2>&1
   local rc=$?
-  read -r wall user sys <"$out/.t"
+  read -r wall user sys < <(tail -n 1 "$out/.t")  # after "Command exited with non-zero status N"
   printf '%-14s rc=%d wall=%7.1f s user=%7.1f s sys=%6.1f s cpu=%7.1f s load=%s\n' \
     "$name" "$rc" "$wall" "$user" "$sys" "$(awk "BEGIN{print $user + $sys}")" \
     "$(cut -d' ' -f1-3 /proc/loadavg)" | tee -a "$out/steps.txt"
