@@ -132,6 +132,10 @@ fm_add_test(fm_test_openni2
   SOURCES drivers/openni2_source_test.cpp
   LIBS fm_drv_depth fm_test_oni PkgConfig::OPENNI2 LABELS drivers
   NO_QEMU "OpenNI2's arm64 drivers, loaded from the sysroot under qemu-user, are not verified yet (issue 17 note): run it natively on the board")
+# Alone (3 s): OpenNI2 2.2's OniFile driver crashes now and then when a device that played to its
+# end is closed (its player thread walks a freed stream list; core dump in the issue 17 note),
+# more often beside other tests; seen once in a rehearsal's host run. The race is the driver's.
+set_tests_properties(fm_test_openni2 PROPERTIES RUN_SERIAL TRUE)
 
 # Replay through libfreenect itself (the C check program uses only libfreenect's API).
 add_executable(fm_fakenect_replay_check drivers/fakenect_replay_check.c)
