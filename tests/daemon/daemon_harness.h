@@ -20,7 +20,6 @@ namespace fm::test {
 
 namespace fs = std::filesystem;
 
-
 // The recordings the tests replay, made once per test process:
 //   root/1-person  a generated head turning +-40 deg in 50 frames (the protocol, 3x faster)
 //   root/2-nobody  10 frames of a wall and nobody
