@@ -10,7 +10,8 @@ find_program(BASH bash REQUIRED)
 include(test_costs.cmake)
 
 # fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [NO_QEMU "reason"]
-#             [QEMU_SKIP "Suite.Test:Suite.Other" QEMU_SKIP_WHY "reason"])
+#             [QEMU_SKIP "Suite.Test:Suite.Other" QEMU_SKIP_WHY "reason"]
+#             [SPLIT <part-a> <part-b> "Suite.Test:Suite.Other*"])
 # One executable per suite and one ctest test per executable: a suite builds its shared
 # fixtures (generated heads, sphere meshes) once, which matters under ASan and qemu-aarch64
 # (10-30x slower). `ctest -R <suite>` selects a suite; `--gtest_filter` one test inside it.
@@ -18,10 +19,12 @@ include(test_costs.cmake)
 # that repeat, over more heads or frames, arithmetic another test of the suite already runs there,
 # or that check what does not depend on the CPU (allocation counts).
 # NO_QEMU keeps the suite out of the emulated aarch64 run (label no-qemu, toolchain/README.md);
-# the reason is required. The ctest COST of each test is in
+# the reason is required. SPLIT runs a long suite as two ctest tests, <name>.<part-a> (the tests
+# the filter selects) and <name>.<part-b> (all the others), so that ctest -j2 puts both cores on
+# it; every test of the suite runs in exactly one of them. The ctest COST of each test is in
 # tests/test_costs.cmake (measured seconds of the build at hand, longest started first).
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "NO_QEMU;QEMU_SKIP;QEMU_SKIP_WHY" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "NO_QEMU;QEMU_SKIP;QEMU_SKIP_WHY" "SOURCES;LIBS;LABELS;SPLIT" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   fm_unity(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
@@ -30,15 +33,32 @@ function(fm_add_test name)
     if(NOT T_QEMU_SKIP_WHY)
       message(FATAL_ERROR "fm_add_test(${name}): QEMU_SKIP needs its reason (QEMU_SKIP_WHY)")
     endif()
+    if(DEFINED T_SPLIT)
+      message(FATAL_ERROR "fm_add_test(${name}): SPLIT and QEMU_SKIP both set the gtest filter")
+    endif()
     if(CMAKE_CROSSCOMPILING)
       list(APPEND args --gtest_filter=-${T_QEMU_SKIP})
     endif()
   endif()
-  add_test(NAME ${name} COMMAND ${name} ${args})
+  if(DEFINED T_SPLIT)
+    list(LENGTH T_SPLIT n)
+    if(NOT n EQUAL 3)
+      message(FATAL_ERROR "fm_add_test(${name}): SPLIT <part-a> <part-b> \"filter\"")
+    endif()
+    list(GET T_SPLIT 0 part_a)
+    list(GET T_SPLIT 1 part_b)
+    list(GET T_SPLIT 2 filter)
+    add_test(NAME ${name}.${part_a} COMMAND ${name} ${args} --gtest_filter=${filter})
+    add_test(NAME ${name}.${part_b} COMMAND ${name} ${args} --gtest_filter=-${filter})
+    set(tests ${name}.${part_a} ${name}.${part_b})
+  else()
+    add_test(NAME ${name} COMMAND ${name} ${args})
+    set(tests ${name})
+  endif()
   if(FM_SANITIZE)
     # LeakSanitizer: what OpenNI2's own driver libraries leak (vendor code) is not ours to report.
     # (The path from the project's root: the suites of tests/tools and tests/fuzz call this too.)
-    set_tests_properties(${name} PROPERTIES ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizers/lsan.supp")
+    set_tests_properties(${tests} PROPERTIES ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizers/lsan.supp")
     target_compile_definitions(${name} PRIVATE FM_SANITIZED=1)
   endif()
   set(labels ${T_LABELS})
@@ -49,7 +69,7 @@ function(fm_add_test name)
       set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
     endif()
   endif()
-  set_tests_properties(${name} PROPERTIES LABELS "${labels}")
+  set_tests_properties(${tests} PROPERTIES LABELS "${labels}")
 endfunction()
 
 # The files that replace the global operator new (to count allocations) stay out of the unity
@@ -211,6 +231,9 @@ if(FM_BUILD_DAEMON)
     fm_add_test(fm_test_daemon_e2e
       SOURCES daemon/daemon_e2e_test.cpp
       LIBS fm_test_daemon_harness fm_tools_lib fm_daemon_lib fm_storage fm_test_oni LABELS daemon
+      # Two ctest tests: .sensors the live sensor paths (libfreenect under fakenect, OpenNI2's
+      # OniFile and DummyDevice, sensor=auto), .replay the rest (the replayed sensor).
+      SPLIT sensors replay "Daemon.*Libfreenect*:Daemon.AKinect*:Daemon.Auto*:Daemon.*Oni*:Daemon.*OpenNi2*"
       NO_QEMU "ten daemons, five scans: the socket, signals and SQLite are the kernel's and the library's, not the CPU's; fm_test_daemon_board runs one whole scan under qemu")
     target_compile_definitions(fm_test_daemon_e2e PRIVATE FM_EMULATOR="${FM_EMULATOR_LIST}"
       FM_FAKENECT_LIBDIR="${FM_FREENECT_LIBDIR}/fakenect"
@@ -237,9 +260,19 @@ if(FM_BUILD_DAEMON)
     add_test(NAME daemon.load_campaign COMMAND fm_load_campaign --clients 4 --scans 1 --connects 500)
     set_tests_properties(daemon.load_campaign PROPERTIES LABELS daemon)
     fm_no_qemu(daemon.load_campaign NO_QEMU "sockets, timeouts and descriptors are the kernel's, not the CPU's")
-    # Alone: both load the machine on purpose, and beside them the libfreenect e2e scan (paced
-    # replay, frames dropped when the pipeline falls behind) lost frames under ASan in a rehearsal.
-    set_tests_properties(daemon.kill_campaign daemon.load_campaign PROPERTIES RUN_SERIAL TRUE)
+    # Not beside each other nor beside the daemon e2e suite: both load the machine on purpose; the
+    # libfreenect e2e scan (fakenect paces it, frames are dropped when the pipeline falls behind,
+    # and the test wants none dropped) must not lose frames to them, and the e2e tests that give
+    # the daemon head_wait_s=1 must not miss the head for want of CPU (seen once beside the kill
+    # campaign under ASan on a loaded machine, 2026-12-23). Beside the other suites they run as
+    # any suite does (the short forms have no wall-clock limit); they ran alone (RUN_SERIAL)
+    # until 2026-12-23, one core idle for their ~3.6 min under ASan. Each e2e part holds a lock of
+    # its own, so the two parts still run beside each other. (The 17 frames lost in the rehearsal
+    # that made the campaigns serial were the harness pacing at 10 Hz under ASan: fixed since.)
+    set_tests_properties(daemon.kill_campaign daemon.load_campaign PROPERTIES
+                         RESOURCE_LOCK "fm_campaign;fm_e2e_replay;fm_e2e_sensors")
+    set_tests_properties(fm_test_daemon_e2e.replay PROPERTIES RESOURCE_LOCK fm_e2e_replay)
+    set_tests_properties(fm_test_daemon_e2e.sensors PROPERTIES RESOURCE_LOCK fm_e2e_sensors)
     if(FM_SANITIZE)
       foreach(t daemon.kill_campaign daemon.load_campaign)
         set_tests_properties(${t} PROPERTIES

@@ -5,12 +5,14 @@
 # start last; all of them take a few seconds or less).
 #
 # Measured at the make test rehearsal of 2026-12-23 (machine loaded: another build and a study
-# beside it; the ratios, which are what the order needs, hold better than the seconds). Update
+# beside it; the ratios, which are what the order needs, hold better than the seconds; the e2e
+# suite's two parts from its per-test times). Update
 # them when a test's time changes much: `ctest -j2` prints each test's seconds.
 #
 #  test                          host  ASan  qemu
 set(FM_TEST_COSTS
-  fm_test_daemon_e2e               65   315     0
+  fm_test_daemon_e2e.replay        45   260     0
+  fm_test_daemon_e2e.sensors       25   115     0
   fm_test_ssm                      24   196    60
   daemon.kill_campaign             20   163     0
   fm_test_depth_format             12    98     0
