@@ -80,3 +80,26 @@ endif()
 if(FM_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# The sanitizer build compiles at -O2 (Makefile, ASAN_OPT): the suites' meshes, heads and scans
+# run 5-10x slower at -O0. Where the tests spend little time (the glue around the algorithms:
+# the store, the protocol, the daemon, the drivers, the LEDs, the CLI, statistics, and the
+# suites that drive them rather than compute), -O1 compiles about a third faster under ASan
+# for the same checks: ASan and UBSan instrument every access and operation at -O1 as at -O2.
+# algo/ (but stats), sim/ and scan/, and the suites that build meshes and heads, stay at -O2.
+# Measured 2026-12-23 (machine loaded): these 59 units 553 s of CPU instead of 859 s
+# (algo/stats/cfa_fit.cpp 34 s instead of 50 s), the whole ASan build 1462 s of CPU at -O2.
+# Not yet on main: its one ASan test run was cut short, with one failure that run cannot tell
+# from load (Daemon.TheLedsShowEveryStateOfAWholeReplayedScan, no head within head_wait_s=1).
+if(FM_SANITIZE)
+  set(fm_cold_targets fm_algo_stats fm_storage fm_storage_files fm_protocol fm_daemon_lib facemorphd
+      fm_drv_depth fm_drv_leds fm_tools_lib facemorph facemorphctl
+      fm_test_stats fm_test_store fm_test_storage_files fm_test_drivers fm_test_openni2 fm_test_oni
+      fm_test_leds fm_test_leds_gpio_sim fm_test_daemon fm_test_sensor_auto fm_test_daemon_harness
+      fm_test_daemon_e2e fm_kill_campaign fm_load_campaign fm_test_depth_format fm_test_fuzz_replay)
+  foreach(t IN LISTS fm_cold_targets)
+    if(TARGET ${t})
+      target_compile_options(${t} PRIVATE -O1)
+    endif()
+  endforeach()
+endif()
