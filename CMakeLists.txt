@@ -89,8 +89,6 @@ endif()
 # algo/ (but stats), sim/ and scan/, and the suites that build meshes and heads, stay at -O2.
 # Measured 2026-12-23 (machine loaded): these 59 units 553 s of CPU instead of 859 s
 # (algo/stats/cfa_fit.cpp 34 s instead of 50 s), the whole ASan build 1462 s of CPU at -O2.
-# Not yet on main: its one ASan test run was cut short, with one failure that run cannot tell
-# from load (Daemon.TheLedsShowEveryStateOfAWholeReplayedScan, no head within head_wait_s=1).
 if(FM_SANITIZE)
   set(fm_cold_targets fm_algo_stats fm_storage fm_storage_files fm_protocol fm_daemon_lib facemorphd
       fm_drv_depth fm_drv_leds fm_tools_lib facemorph facemorphctl

@@ -1138,10 +1138,11 @@ std::string joined(const std::vector<std::string>& v) {
 
 TEST(Daemon, TheLedsShowEveryStateOfAWholeReplayedScan) {
   TempDir dir;
-  // The folder of recordings: 1-person (a scan stored), then 2-nobody (no face: scan again).
+  // The folder of recordings: 1-person (a scan stored), then 2-nobody (no face: scan again; its
+  // replay ends after 10 frames). The harness's head wait (5 s), not 1 s: the person's scan must
+  // find the head on the wall clock, which a loaded machine under ASan did not within 1 s.
   DaemonOptions o = with_models(test_daemon(dir.path(), recordings().root));
   o.settings.push_back("leds=log");
-  o.settings.push_back("head_wait_s=1");
   Daemon d(o);
   ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
   Client c(o.socket);

@@ -8,14 +8,17 @@
 #include <gtest/gtest.h>
 
 #include "storage/files/atomic_write.h"
+#include "tests/support/temp_dir.h"
 
 namespace fm {
 namespace {
 
 namespace fs = std::filesystem;
 
+// One directory for the suite, removed at exit (it left 8 MB per run in /tmp before).
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("fm_rec_" + name + "_" + std::to_string(::getpid()));
+  static const test::TempDir root("fm-rec");
+  const fs::path d = root.path() / name;
   fs::remove_all(d);
   return d;
 }
