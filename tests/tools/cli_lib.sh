@@ -4,6 +4,10 @@
 # and the pass/fail counters that `finish` reports.
 set -u
 FM=("$@")
+# Run through an emulator (the cross build's qemu-aarch64): the scripts leave out there what
+# repeats the same arithmetic on other inputs, saying so (skip NAME WHY).
+emulated=false
+[ "$#" -gt 1 ] && emulated=true
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 pass=0 fail=0
@@ -35,6 +39,9 @@ has_keys() {
 expect() {
   if grep -q -- "$2" "$work/out"; then pass=$((pass+1)); else bad "$1: no match for $2"; fi
 }
+
+# skip NAME WHY: a check left out of the emulated run, said in the output.
+skip() { echo "skip $1 (under the emulator: $2)"; }
 
 # same_bytes NAME A B
 same_bytes() { if cmp -s "$2" "$3"; then ok "$1"; else bad "$1: $2 and $3 differ"; fi; }

@@ -32,8 +32,13 @@ grep -q '"completeness"' "$work/out" && ok "compare json" || bad "compare json"
 same_bytes "deterministic mesh" "$work/mesh.ply" "$work/mesh2.ply"
 
 # Recordings as the world writes them: no sidecar (the Kinect v1 defaults, one notice), a frame
-# cut short (skipped and counted), a calibrated sensor's intrinsics.
+# cut short (skipped and counted), a calibrated sensor's intrinsics. Under the emulator the
+# three whole reconstructions are left out: they repeat the arithmetic above on the same
+# frames; what differs is reading the recording, which fm_test_drivers checks there.
 cp -r "$work/rec" "$work/nosidecar"; rm "$work/nosidecar/facemorph.json"
+if $emulated; then
+  skip "missing-sidecar, truncated-frame, given-intrinsics" "three more reconstructions of the same frames"
+else
 check missing-sidecar 0 reconstruct "$work/nosidecar" --out "$work/ns.ply"
 grep -q "notice: no facemorph.json" "$work/err" && ok "the notice says so" || bad "no notice: $(cat "$work/err")"
 [ "$(grep -c . "$work/err")" -eq 1 ] && ok "one notice line" || bad "stderr: $(cat "$work/err")"
@@ -44,6 +49,7 @@ grep -A6 '"skipped"' "$work/trunc.json" | grep -q '"truncated": 1' && ok "the cu
 printf '{"fx": 580.0, "fy": 580.0, "cx": 318.5, "cy": 241.0, "width": 640, "height": 480}\n' >"$work/calib.json"
 check given-intrinsics 0 reconstruct "$work/nosidecar" --intrinsics "$work/calib.json" --out "$work/gi.ply" --profile-json "$work/gi.json"
 grep -q '"intrinsics_source": "given"' "$work/gi.json" && ok "given intrinsics used" || bad "intrinsics source"
+fi
 printf '{"fx": 580.0, "fy": 580.0, "cx": 318.5, "cy": 241.0, "width": 642, "height": 480}\n' >"$work/badcalib.json"
 check bad-intrinsics 2 reconstruct "$work/nosidecar" --intrinsics "$work/badcalib.json" --out "$work/x.ply"
 check missing-intrinsics-file 2 reconstruct "$work/nosidecar" --intrinsics "$work/none.json" --out "$work/x.ply"
