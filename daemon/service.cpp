@@ -29,6 +29,9 @@ using ojson = nlohmann::ordered_json;
 using proto::Code;
 using Clock = std::chrono::steady_clock;
 
+// A string status reports, null when not given.
+ojson or_null(const std::string& s) { return s.empty() ? ojson(nullptr) : ojson(s); }
+
 std::int64_t unix_ms_now() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -732,6 +735,9 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
                  {"cx", si.intrinsics.cx},
                  {"cy", si.intrinsics.cy},
                  {"intrinsics_source", si.intrinsics_source},
+                 {"library_version", or_null(seen.library_version)},
+                 {"firmware", or_null(seen.firmware)},
+                 {"driver_version", or_null(seen.driver_version)},
                  {"live", sensor_.is_live()},
                  {"available", sensor_.available()}};
   if (!sensor_.available()) j["sensor"]["last_error"] = sensor_.last_error();

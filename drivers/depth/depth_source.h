@@ -20,6 +20,11 @@ struct SensorInfo {
   DepthEncoding encoding = DepthEncoding::kKinectDisparity11;
   std::string intrinsics_source = "defaults";  // "defaults" | "sidecar" | "given" | "device"
   std::string source;      // device serial or recording path
+  // Versions, "" where not given: the vendor library's ("2.2.0.33" for OpenNI2; libfreenect
+  // 0.5.7 has no call that tells its own), the device's firmware and its driver's (OpenNI2's
+  // FIRMWARE_VERSION and DRIVER_VERSION properties, when the driver answers them; libfreenect
+  // reads neither from a Kinect v1).
+  std::string library_version, firmware, driver_version;
   // Gravity in the depth camera's frame (unit vector, x right, y down, z forward) from the
   // sensor's accelerometer, when it has one: the sensor's tilt.
   std::optional<Vec3> gravity_cam;

@@ -82,8 +82,13 @@ bool get_stream_property(OniStreamHandle s, int id, T& out) {
   return oniStreamGetProperty(s, id, &out, &size) == ONI_STATUS_OK && size == static_cast<int>(sizeof(T));
 }
 
+// A driver's string (names, firmware) as status can print it: printable ASCII (anything else
+// becomes '?': the JSON of status must stay valid UTF-8), trailing blanks cut.
 std::string trimmed(const char* s) {
   std::string out(s);
+  for (char& c : out) {
+    if (c < 0x20 || c > 0x7e) c = '?';
+  }
   while (!out.empty() && out.back() == ' ') out.pop_back();
   return out;
 }
@@ -210,6 +215,21 @@ SensorInfo base_info(OniDeviceHandle dev, const FrameFormat& f, OniStreamHandle 
     info.source = di.uri;
   }
   if (info.model.empty()) info.model = "OpenNI2 device";
+  const auto version = [](const OniVersion& v) {
+    return std::to_string(v.major) + "." + std::to_string(v.minor) + "." + std::to_string(v.maintenance) + "." +
+           std::to_string(v.build);
+  };
+  info.library_version = version(oniGetVersion());
+  char firmware[ONI_MAX_STR] = {};
+  int size = sizeof firmware - 1;  // the driver may fill it to the end without a terminator
+  if (oniDeviceGetProperty(dev, ONI_DEVICE_PROPERTY_FIRMWARE_VERSION, firmware, &size) == ONI_STATUS_OK) {
+    info.firmware = trimmed(firmware);
+  }
+  OniVersion driver{};
+  size = sizeof driver;
+  if (oniDeviceGetProperty(dev, ONI_DEVICE_PROPERTY_DRIVER_VERSION, &driver, &size) == ONI_STATUS_OK && size == sizeof driver) {
+    info.driver_version = version(driver);
+  }
   fill_intrinsics(s, f.width, f.height, info);
   return info;
 }

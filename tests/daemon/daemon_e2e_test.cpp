@@ -930,6 +930,14 @@ TEST(Daemon, ScansFromALiveOpenNi2DeviceThroughTheRing) {
   EXPECT_EQ(s["encoding"], "millimetres");
   EXPECT_EQ(s["width"], kDummyW);
   EXPECT_FALSE(s["model"].get<std::string>().empty()) << s.dump();
+  // The versions OpenNI2 gives (Debian 12 ships 2.2); firmware and driver: the Dummy's answer
+  // or null, never absent.
+  ASSERT_TRUE(s["library_version"].is_string()) << s.dump();
+  EXPECT_EQ(s["library_version"].get<std::string>().rfind("2.2.", 0), 0u) << s.dump();
+  EXPECT_TRUE(s["firmware"].is_string() || s["firmware"].is_null()) << s.dump();
+  EXPECT_TRUE(s["driver_version"].is_string() || s["driver_version"].is_null()) << s.dump();
+  std::fprintf(stderr, "openni2:Dummy versions: library %s, firmware %s, driver %s\n", s["library_version"].dump().c_str(),
+               s["firmware"].dump().c_str(), s["driver_version"].dump().c_str());
   const long long u = c.call("user.add", {{"name", "Dee"}})["user_id"];
   (void)c.call("subscribe");
   ASSERT_TRUE(c.call("scan.start", {{"user", u}}).value("ok", false)) << d.log();
@@ -996,6 +1004,8 @@ TEST(Daemon, AutoTakesTheKinectUnderFakenectAndStoresAScan) {
   EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
   EXPECT_EQ(s["encoding"], "kinect_disparity11") << s.dump();
   EXPECT_EQ(s["width"], 640);
+  // libfreenect 0.5.7 tells no versions: null, not absent and not made up.
+  for (const char* k : {"library_version", "firmware", "driver_version"}) EXPECT_TRUE(s.contains(k) && s[k].is_null()) << k << ": " << s.dump();
   const json& a = s["auto"];
   ASSERT_TRUE(a.is_object()) << s.dump();
   EXPECT_EQ(a["chosen"]["library"], "libfreenect") << a.dump();
