@@ -115,7 +115,11 @@ class Client {
 };
 
 // The default options of a test daemon: the recordings' sensor, replay as fast as the pipeline
-// takes frames, no group lookup (numeric groups that nobody has).
+// takes frames, no group lookup (numeric groups that nobody has), and the scan worker at the
+// loop's priority (worker_nice=0; the default 5 gives a niced worker about a tenth of a core
+// beside three ordinary processes, and on a loaded machine an ASan scan's processing then
+// outlasted its test's wait and a paced replay lost frames: the tests check what the daemon
+// does, TheScanWorkerRunsBelowTheSocketsLoop its priorities).
 DaemonOptions test_daemon(const fs::path& dir, const fs::path& sensor_dir);
 
 double test_timeout_scale();  // 1 on the host, more under an emulator (slower)

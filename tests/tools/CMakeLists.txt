@@ -25,7 +25,8 @@ fm_no_qemu(cli.pose NO_QEMU "the pose stage's arithmetic is checked under qemu b
 if(FM_BUILD_DAEMON)
   add_test(NAME cli.facemorphctl COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_facemorphctl_test.sh
            $<TARGET_FILE:facemorph> $<TARGET_FILE:facemorphd> $<TARGET_FILE:facemorphctl>)
-  # Not beside the campaigns (tests/CMakeLists.txt): its daemon waits head_wait_s=5 for the head.
+  # Not beside the campaigns (tests/CMakeLists.txt): its daemon waits head_wait_s=5 for the head
+  # (its worker at the loop's priority, worker_nice=0, as the e2e harness gives its daemons).
   set_tests_properties(cli.facemorphctl PROPERTIES LABELS tools RESOURCE_LOCK fm_campaign)
   fm_no_qemu(cli.facemorphctl NO_QEMU "a thin client of the protocol, which fm_test_daemon and fm_test_daemon_board run under qemu (the daemon included)")
 endif()

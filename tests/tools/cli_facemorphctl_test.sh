@@ -8,7 +8,7 @@ source "$(dirname "$0")/cli_lib.sh" "$ctl"
 : > "$work/empty.conf"
 export FACEMORPH_SOCKET=$work/sock
 "$daemon" --config "$work/empty.conf" --sensor "replay:$work/rec" --state-dir "$work/state" --socket "$FACEMORPH_SOCKET" \
-  -o replay_rate_hz=0 -o socket_group= -o head_wait_s=5 2>"$work/daemon.log" &
+  -o replay_rate_hz=0 -o socket_group= -o head_wait_s=5 -o worker_nice=0 2>"$work/daemon.log" &
 pid=$!
 trap 'kill -KILL $pid 2>/dev/null; rm -rf "$work"' EXIT
 for _ in $(seq 300); do "$ctl" status >/dev/null 2>&1 && break; sleep 0.1; done
