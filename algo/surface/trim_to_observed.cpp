@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <numbers>
+#include <queue>
+#include <utility>
 #include <vector>
 
 #include "algo/mesh/mesh_checks.h"
@@ -153,6 +155,74 @@ bool split_pinched_vertices(const TriMesh& mesh, const MeshTopology& topo, Mask&
   return changed;
 }
 
+// V - E + F of the kept faces: 1 for a disk (a connected manifold with one boundary loop and no
+// handle), 2 - 2 * handles - loops in general.
+std::int64_t kept_euler_characteristic(const TriMesh& mesh, const MeshTopology& topo, const Mask& mask) {
+  std::vector<std::uint8_t> vertex_kept(mesh.num_vertices(), 0), edge_kept(topo.edges().size(), 0);
+  std::int64_t v = 0, e = 0, f = 0;
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    if (mask[i] != 1) continue;
+    ++f;
+    for (VertexId c : mesh.faces[i]) {
+      if (vertex_kept[ix(c)] == 0) vertex_kept[ix(c)] = 1, ++v;
+    }
+    for (EdgeId k : topo.face_edges(static_cast<FaceId>(i))) {
+      if (edge_kept[ix(k)] == 0) edge_kept[ix(k)] = 1, ++e;
+    }
+  }
+  return v - e + f;
+}
+
+// Poisson's surface can carry small handles where the samples thin out (seen at the side of the
+// neck, at the edge of the observed region, on a 16-frame recording). The clean-up above assumes
+// genus 0: on a handle it keeps a region with a handle, or with a second boundary loop (the mouth
+// of a handle whose other end is unobserved: that "hole" belongs to the largest unobserved region,
+// so it is not filled). Then the kept region is grown again as a topological disk: from its
+// densest face, the densest candidate first, a kept face joins when that keeps the region a disk,
+// i.e. it shares two edges with the region, or one edge and its third corner is not in the region
+// yet (a face refused is tried again when a neighbour joins). The faces left out are seams where
+// the growing fronts meet around a handle (on that recording 30 faces within 1 cm, at the mouth).
+void grow_disk(const TriMesh& mesh, const MeshTopology& topo, const std::vector<double>& face_density, Mask& mask) {
+  FaceId seed = -1;
+  for (std::size_t f = 0; f < mask.size(); ++f) {
+    if (mask[f] == 1 && (seed < 0 || face_density[f] > face_density[ix(seed)])) seed = static_cast<FaceId>(f);
+  }
+  if (seed < 0) return;
+  using Candidate = std::pair<double, FaceId>;  // densest first; equal densities: lowest face id first
+  const auto later = [](const Candidate& a, const Candidate& b) {
+    return a.first < b.first || (a.first == b.first && a.second > b.second);
+  };
+  std::priority_queue<Candidate, std::vector<Candidate>, decltype(later)> queue(later);
+  std::vector<std::uint8_t> in_disk(mask.size(), 0);
+  std::vector<std::int32_t> corner_use(mesh.num_vertices(), 0);  // disk faces at each vertex
+  queue.emplace(face_density[ix(seed)], seed);
+  while (!queue.empty()) {
+    const FaceId f = queue.top().second;
+    queue.pop();
+    if (in_disk[ix(f)]) continue;
+    const auto& fe = topo.face_edges(f);
+    std::int32_t shared = 0, shared_edge = -1;
+    for (std::int32_t k = 0; k < 3; ++k) {
+      const FaceId g = other_face(topo.edges()[ix(fe[ix(k)])], f);
+      if (g >= 0 && in_disk[ix(g)]) ++shared, shared_edge = k;
+    }
+    const Face& t = mesh.faces[ix(f)];
+    if (f != seed) {
+      if (shared == 0 || shared == 3) continue;
+      if (shared == 1 && corner_use[ix(t[ix((shared_edge + 2) % 3)])] > 0) continue;  // would pinch or wrap
+    }
+    in_disk[ix(f)] = 1;
+    for (VertexId c : t) ++corner_use[ix(c)];
+    for (EdgeId e : fe) {  // a refused neighbour is tried again here: it may fit now
+      const FaceId g = other_face(topo.edges()[ix(e)], f);
+      if (g >= 0 && mask[ix(g)] == 1 && !in_disk[ix(g)]) queue.emplace(face_density[ix(g)], g);
+    }
+  }
+  for (std::size_t f = 0; f < mask.size(); ++f) {
+    if (mask[f] == 1 && !in_disk[f]) mask[f] = 0;
+  }
+}
+
 TriMesh extract(const TriMesh& mesh, const Mask& mask) {
   std::vector<VertexId> remap(mesh.num_vertices(), -1);
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
@@ -187,10 +257,12 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
   const std::vector<double> density = vertex_density(closed, topo, grid, params);
   const double threshold = params.min_density_ratio * median_sample_density(points, grid, params.density_radius_m);
   Mask mask(closed.num_faces(), 0);
+  std::vector<double> face_density(closed.num_faces());
   bool any = false;
   for (std::size_t f = 0; f < closed.num_faces(); ++f) {
     const Face& t = closed.faces[f];
     const double d = (density[ix(t[0])] + density[ix(t[1])] + density[ix(t[2])]) / 3.0;
+    face_density[f] = d;
     mask[f] = d >= threshold ? 1 : 0;
     any |= mask[f] != 0;
   }
@@ -203,6 +275,7 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
     converged = !split_pinched_vertices(closed, topo, mask);
   }
   if (!converged) return make_error(ErrorCode::kNumerical, "trim: clean-up did not converge");
+  if (kept_euler_characteristic(closed, topo, mask) != 1) grow_disk(closed, topo, face_density, mask);  // a handle
   TriMesh out = extract(closed, mask);
   const MeshTopology out_topo(out);
   const MeshReport report = check_mesh(out, out_topo);

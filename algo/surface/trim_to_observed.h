@@ -11,7 +11,12 @@
 // nothing changes: keep the largest observed component (islands go), re-add every unobserved
 // region except the largest one (inner holes are filled with the Poisson surface itself, which is
 // the best available guess there), and split pinched vertices (two fans) by dropping all fans but
-// the largest. On a genus-0 surface this leaves exactly one boundary loop.
+// the largest. On a genus-0 surface this leaves exactly one boundary loop. Poisson's surface can
+// have small handles, though (where the samples thin out); when the region left is not a disk
+// (V - E + F != 1: a handle kept, or a second boundary loop at the mouth of a handle whose other
+// end is unobserved), it is grown again from its densest face as a disk, a face at a time, densest
+// first, each kept face joining only when the region stays a disk: seams of faces are left out
+// where the fronts meet around a handle. A region that is a disk already is not touched.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,8 @@
 #include "algo/surface/trim_to_observed.h"
 
+#include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <vector>
 
@@ -101,6 +103,109 @@ TEST(TrimToObserved, AnUnobservedSecondSurfaceIsDropped) {
   const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
   EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
   for (const Vec3& v : trimmed->vertices) EXPECT_GT(v.norm(), 2.0 * r);
+}
+
+// V - E + F: 1 for a disk, 2 - 2 * handles - boundary loops in general.
+std::int64_t euler_characteristic(const TriMesh& m) {
+  const MeshTopology topo(m);
+  return static_cast<std::int64_t>(m.num_vertices()) - static_cast<std::int64_t>(topo.edges().size()) +
+         static_cast<std::int64_t>(m.num_faces());
+}
+
+FaceId face_nearest(const TriMesh& m, const Vec3& p) {
+  FaceId best = -1;
+  double best_d = 0.0;
+  for (std::size_t f = 0; f < m.num_faces(); ++f) {
+    const Face& t = m.faces[f];
+    const double d = ((m.vertices[ix(t[0])] + m.vertices[ix(t[1])] + m.vertices[ix(t[2])]) / 3.0 - p).norm();
+    if (best < 0 || d < best_d) best = static_cast<FaceId>(f), best_d = d;
+  }
+  return best;
+}
+
+// Cuts faces f1 = (a, b, c) and f2 = (d, e, g) out and joins the two triangular holes by a tube of
+// six triangles, orientation kept: a handle, as Poisson makes of a tunnel a few cells wide.
+void add_handle(TriMesh& m, FaceId f1, FaceId f2) {
+  const Face h1 = m.faces[ix(f1)], h2 = m.faces[ix(f2)];
+  m.faces.erase(m.faces.begin() + std::max(f1, f2));
+  m.faces.erase(m.faces.begin() + std::min(f1, f2));
+  const std::array<std::array<VertexId, 4>, 3> quads{{{h1[0], h1[1], h2[0], h2[1]},
+                                                      {h1[1], h1[2], h2[2], h2[0]},
+                                                      {h1[2], h1[0], h2[1], h2[2]}}};
+  for (const auto& q : quads) {
+    m.faces.push_back(Face{q[0], q[1], q[2]});
+    m.faces.push_back(Face{q[0], q[2], q[3]});
+  }
+}
+
+struct HandleCase {
+  TriMesh mesh;
+  double cell_m = 0.0;
+};
+
+HandleCase front_poisson() {
+  const FrontScan& s = front_scan();
+  PoissonConfig cfg;
+  cfg.max_resolution = 64;
+  cfg.max_points = s.pts.size();
+  PoissonReconstructor rec(cfg);
+  HandleCase c;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, c.mesh);
+  EXPECT_TRUE(st.ok()) << st.error().message;
+  if (st.ok()) c.cell_m = st->cell_m;
+  return c;
+}
+
+// Poisson's surface can carry a small handle where the samples thin out (seen at the side of the
+// neck on a 16-frame recording: the trim kept the face with a second boundary loop, the mouth of a
+// handle whose other end was unobserved, so that its "hole" was part of the unobserved back and
+// was not filled). A handle from the cheek to the unobserved back: the trim still gives a disk (one
+// boundary loop, no handle), and loses little of the surface it gives without the handle.
+TEST(TrimToObserved, AHandleFromTheFaceToTheUnobservedBackIsCut) {
+  const FrontScan& s = front_scan();
+  HandleCase c = front_poisson();
+  ASSERT_GT(c.cell_m, 0.0);
+  TrimParams tp;
+  tp.density_radius_m = 2.0 * c.cell_m;
+  auto plain = trim_to_observed(c.mesh, s.pts, tp);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  ASSERT_EQ(euler_characteristic(*plain), 1);
+  const Vec3 cheek = s.head.landmarks.nose_tip + Vec3(0.045, 0.0, -0.03);
+  const FaceId f1 = face_nearest(c.mesh, cheek);
+  const FaceId f2 = face_nearest(c.mesh, s.head.landmarks.nose_tip + Vec3(0.0, 0.0, -0.3));
+  const Vec3 back = c.mesh.vertices[ix(c.mesh.faces[ix(f2)][0])];
+  for (const Vec3& v : plain->vertices) ASSERT_NE(v, back) << "the handle's far end must be unobserved";
+  add_handle(c.mesh, f1, f2);
+  ASSERT_EQ(euler_characteristic(c.mesh), euler_characteristic(front_poisson().mesh) - 2);  // one handle more
+
+  auto trimmed = trim_to_observed(c.mesh, s.pts, tp);
+  ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
+  const MeshTopology topo(*trimmed);
+  const MeshReport rep = check_mesh(*trimmed, topo);
+  EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
+  EXPECT_EQ(rep.boundary_loops, 1);
+  EXPECT_EQ(euler_characteristic(*trimmed), 1);  // a disk: no handle left
+  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(*plain));  // the cut is a seam of faces, not a region
+}
+
+// A handle between the two cheeks, both ends observed: the clean-up alone kept it (one boundary
+// loop, but genus 1); the trim cuts it and gives a disk.
+TEST(TrimToObserved, AHandleInsideTheFaceIsCut) {
+  const FrontScan& s = front_scan();
+  HandleCase c = front_poisson();
+  ASSERT_GT(c.cell_m, 0.0);
+  TrimParams tp;
+  tp.density_radius_m = 2.0 * c.cell_m;
+  auto plain = trim_to_observed(c.mesh, s.pts, tp);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  const Vec3 nose = s.head.landmarks.nose_tip;
+  add_handle(c.mesh, face_nearest(c.mesh, nose + Vec3(0.045, 0.0, -0.03)), face_nearest(c.mesh, nose + Vec3(-0.045, 0.0, -0.03)));
+  auto trimmed = trim_to_observed(c.mesh, s.pts, tp);
+  ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
+  const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
+  EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
+  EXPECT_EQ(euler_characteristic(*trimmed), 1);
+  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(*plain));
 }
 
 TEST(TrimToObserved, ClosedSphereWithoutSamplesIsAnError) {
