@@ -25,6 +25,7 @@ set(FM_TEST_COSTS
   fm_test_sim                       9    20    94
   fm_test_recon                     4    17    51
   fm_test_pose                      6    17    37
+  cli.reconstruct_handle            3    15    40   # by hand, 2026-12-23, machine loaded; ASan not measured: cli.pose's ratio
   fm_test_surface                   2    16    36
   cli.pose                          4    16     0
   fm_test_features                  4    14    19
