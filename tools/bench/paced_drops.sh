@@ -9,7 +9,11 @@
 # Usage: tools/bench/paced_drops.sh BUILD_DIR OUT_DIR [SCANS]
 #   BUILD_DIR  a host build (its facemorph simulates, its facemorphctl scans)
 #   DAEMON     the facemorphd to run (default BUILD_DIR/daemon/facemorphd)
-#   EMULATOR   e.g. "qemu-aarch64 -L /usr/aarch64-linux-gnu -cpu cortex-a72" (default: none)
+#   EMULATOR   e.g. "qemu-aarch64 -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=/usr/aarch64-linux-gnu/lib
+#              -cpu cortex-a72", the cross toolchain's CMAKE_CROSSCOMPILING_EMULATOR (default: none).
+#              Without that LD_LIBRARY_PATH the board daemon under qemu-user spun at 100 % after
+#              "listening" and never got ready (12 min, 2026-12-23; with it: ready in seconds);
+#              the cause is not established (two arm64 C libraries on the search path, likely).
 #   CPU        the core the daemon (and the emulator) is pinned to (default 1)
 set -euo pipefail
 build=${1:?usage: paced_drops.sh BUILD_DIR OUT_DIR [SCANS]}
