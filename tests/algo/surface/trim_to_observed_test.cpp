@@ -75,17 +75,32 @@ TEST(TrimToObserved, FrontOfHeadGivesCleanFaceMesh) {
   EXPECT_LT(sum / n, 0.5e-3);
 }
 
-// Poisson can close a second, small surface around stray samples (seen on reconstructions): an
-// unobserved bubble inside the head must not come back as a "hole" to fill.
-TEST(TrimToObserved, AnUnobservedSecondSurfaceIsDropped) {
+// The front scan's Poisson mesh (64^3) and its cell.
+struct PoissonCase {
+  TriMesh mesh;
+  double cell_m = 0.0;
+};
+
+PoissonCase front_poisson() {
   const FrontScan& s = front_scan();
   PoissonConfig cfg;
   cfg.max_resolution = 64;
   cfg.max_points = s.pts.size();
   PoissonReconstructor rec(cfg);
-  TriMesh mesh;
-  auto st = rec.reconstruct(s.pts, s.nrm, {}, mesh);
-  ASSERT_TRUE(st.ok()) << st.error().message;
+  PoissonCase c;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, c.mesh);
+  EXPECT_TRUE(st.ok()) << st.error().message;
+  if (st.ok()) c.cell_m = st->cell_m;
+  return c;
+}
+
+// Poisson can close a second, small surface around stray samples (seen on reconstructions): an
+// unobserved bubble inside the head must not come back as a "hole" to fill.
+TEST(TrimToObserved, AnUnobservedSecondSurfaceIsDropped) {
+  const FrontScan& s = front_scan();
+  PoissonCase pc = front_poisson();
+  ASSERT_GT(pc.cell_m, 0.0);
+  TriMesh& mesh = pc.mesh;
   // An octahedron of radius 5 mm at the head centre, far from every sample, outward faces.
   const auto base = static_cast<VertexId>(mesh.num_vertices());
   const double r = 0.005;
@@ -97,7 +112,7 @@ TEST(TrimToObserved, AnUnobservedSecondSurfaceIsDropped) {
     mesh.faces.push_back(Face{base + f[0], base + f[1], base + f[2]});
   }
   TrimParams tp;
-  tp.density_radius_m = 2.0 * st->cell_m;
+  tp.density_radius_m = 2.0 * pc.cell_m;
   auto trimmed = trim_to_observed(mesh, s.pts, tp);
   ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
   const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
@@ -138,43 +153,36 @@ void add_handle(TriMesh& m, FaceId f1, FaceId f2) {
   }
 }
 
-struct HandleCase {
-  TriMesh mesh;
-  double cell_m = 0.0;
-};
 
-HandleCase front_poisson() {
+// The front scan's Poisson mesh (a handle is added to it by each test), the trim's parameters
+// for it (the density radius two of its cells) and its trim without a handle.
+class TrimHandle : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_GT(c.cell_m, 0.0);
+    tp.density_radius_m = 2.0 * c.cell_m;
+    auto p = trim_to_observed(c.mesh, s.pts, tp);
+    ASSERT_TRUE(p.ok()) << p.error().message;
+    plain = std::move(*p);
+  }
   const FrontScan& s = front_scan();
-  PoissonConfig cfg;
-  cfg.max_resolution = 64;
-  cfg.max_points = s.pts.size();
-  PoissonReconstructor rec(cfg);
-  HandleCase c;
-  auto st = rec.reconstruct(s.pts, s.nrm, {}, c.mesh);
-  EXPECT_TRUE(st.ok()) << st.error().message;
-  if (st.ok()) c.cell_m = st->cell_m;
-  return c;
-}
+  PoissonCase c = front_poisson();
+  TrimParams tp;
+  TriMesh plain;
+};
 
 // Poisson's surface can carry a small handle where the samples thin out (seen at the side of the
 // neck on a 16-frame recording: the trim kept the face with a second boundary loop, the mouth of a
 // handle whose other end was unobserved, so that its "hole" was part of the unobserved back and
 // was not filled). A handle from the cheek to the unobserved back: the trim still gives a disk (one
 // boundary loop, no handle), and loses little of the surface it gives without the handle.
-TEST(TrimToObserved, AHandleFromTheFaceToTheUnobservedBackIsCut) {
-  const FrontScan& s = front_scan();
-  HandleCase c = front_poisson();
-  ASSERT_GT(c.cell_m, 0.0);
-  TrimParams tp;
-  tp.density_radius_m = 2.0 * c.cell_m;
-  auto plain = trim_to_observed(c.mesh, s.pts, tp);
-  ASSERT_TRUE(plain.ok()) << plain.error().message;
-  ASSERT_EQ(euler_characteristic(*plain), 1);
+TEST_F(TrimHandle, AHandleFromTheFaceToTheUnobservedBackIsCut) {
+  ASSERT_EQ(euler_characteristic(plain), 1);
   const Vec3 cheek = s.head.landmarks.nose_tip + Vec3(0.045, 0.0, -0.03);
   const FaceId f1 = face_nearest(c.mesh, cheek);
   const FaceId f2 = face_nearest(c.mesh, s.head.landmarks.nose_tip + Vec3(0.0, 0.0, -0.3));
   const Vec3 back = c.mesh.vertices[ix(c.mesh.faces[ix(f2)][0])];
-  for (const Vec3& v : plain->vertices) ASSERT_NE(v, back) << "the handle's far end must be unobserved";
+  for (const Vec3& v : plain.vertices) ASSERT_NE(v, back) << "the handle's far end must be unobserved";
   add_handle(c.mesh, f1, f2);
   ASSERT_EQ(euler_characteristic(c.mesh), euler_characteristic(front_poisson().mesh) - 2);  // one handle more
 
@@ -185,19 +193,12 @@ TEST(TrimToObserved, AHandleFromTheFaceToTheUnobservedBackIsCut) {
   EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
   EXPECT_EQ(rep.boundary_loops, 1);
   EXPECT_EQ(euler_characteristic(*trimmed), 1);  // a disk: no handle left
-  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(*plain));  // the cut is a seam of faces, not a region
+  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(plain));  // the cut is a seam of faces, not a region
 }
 
 // A handle between the two cheeks, both ends observed: the clean-up alone kept it (one boundary
 // loop, but genus 1); the trim cuts it and gives a disk.
-TEST(TrimToObserved, AHandleInsideTheFaceIsCut) {
-  const FrontScan& s = front_scan();
-  HandleCase c = front_poisson();
-  ASSERT_GT(c.cell_m, 0.0);
-  TrimParams tp;
-  tp.density_radius_m = 2.0 * c.cell_m;
-  auto plain = trim_to_observed(c.mesh, s.pts, tp);
-  ASSERT_TRUE(plain.ok()) << plain.error().message;
+TEST_F(TrimHandle, AHandleInsideTheFaceIsCut) {
   const Vec3 nose = s.head.landmarks.nose_tip;
   add_handle(c.mesh, face_nearest(c.mesh, nose + Vec3(0.045, 0.0, -0.03)), face_nearest(c.mesh, nose + Vec3(-0.045, 0.0, -0.03)));
   auto trimmed = trim_to_observed(c.mesh, s.pts, tp);
@@ -205,7 +206,7 @@ TEST(TrimToObserved, AHandleInsideTheFaceIsCut) {
   const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
   EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
   EXPECT_EQ(euler_characteristic(*trimmed), 1);
-  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(*plain));
+  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(plain));
 }
 
 TEST(TrimToObserved, ClosedSphereWithoutSamplesIsAnError) {
