@@ -262,9 +262,10 @@ if(FM_BUILD_DAEMON)
     fm_no_qemu(daemon.load_campaign NO_QEMU "sockets, timeouts and descriptors are the kernel's, not the CPU's")
     # Not beside each other nor beside the daemon e2e suite: both load the machine on purpose; the
     # libfreenect e2e scan (fakenect paces it, frames are dropped when the pipeline falls behind,
-    # and the test wants none dropped) must not lose frames to them, and the e2e tests that give
-    # the daemon head_wait_s=1 must not miss the head for want of CPU (seen once beside the kill
-    # campaign under ASan on a loaded machine, 2026-12-23). Beside the other suites they run as
+    # and the test wants none dropped) must not lose frames to them, and the e2e scans must find
+    # the head within their head wait (a 1 s wait missed it once beside the kill campaign under
+    # ASan on a loaded machine, 2026-12-23; the test daemons now wait 5 s, their worker at the
+    # loop's priority, daemon_harness.h). Beside the other suites they run as
     # any suite does (the short forms have no wall-clock limit); they ran alone (RUN_SERIAL)
     # until 2026-12-23, one core idle for their ~3.6 min under ASan. Each e2e part holds a lock of
     # its own, so the two parts still run beside each other. (The 17 frames lost in the rehearsal

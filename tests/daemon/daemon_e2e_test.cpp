@@ -713,7 +713,7 @@ TEST(Daemon, TheScanWorkerRunsBelowTheSocketsLoop) {
   for (const int nice : {5, 3}) {
     TempDir dir;
     DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
-    std::erase(o.settings, std::string("worker_nice=0"));  // the harness's; 5 is the daemon's default
+    std::erase(o.settings, kTestWorkerNice);  // the harness's; 5 is the daemon's default
     if (nice != 5) o.settings.push_back("worker_nice=" + std::to_string(nice));
     Daemon d(o);
     ASSERT_TRUE(d.wait_ready(T(30))) << d.log();

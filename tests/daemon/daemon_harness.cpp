@@ -354,7 +354,7 @@ DaemonOptions test_daemon(const fs::path& dir, const fs::path& sensor_dir) {
   o.state_dir = dir / "state";
   o.socket = dir / "facemorphd.sock";
   o.sensor = "replay:" + sensor_dir.string();
-  o.settings = {"replay_rate_hz=0", "user_group=4242", "admin_group=4343", "socket_group=", "head_wait_s=5", "worker_nice=0"};
+  o.settings = {"replay_rate_hz=0", "user_group=4242", "admin_group=4343", "socket_group=", "head_wait_s=5", kTestWorkerNice};
   return o;
 }
 

@@ -121,6 +121,8 @@ class Client {
 // outlasted its test's wait and a paced replay lost frames: the tests check what the daemon
 // does, TheScanWorkerRunsBelowTheSocketsLoop its priorities).
 DaemonOptions test_daemon(const fs::path& dir, const fs::path& sensor_dir);
+// That setting of test_daemon()'s, for the tests that erase it to run the daemon's default.
+inline const std::string kTestWorkerNice = "worker_nice=0";
 
 double test_timeout_scale();  // 1 on the host, more under an emulator (slower)
 inline double T(double seconds) { return seconds * test_timeout_scale(); }  // a timeout, scaled

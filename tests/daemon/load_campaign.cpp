@@ -88,7 +88,7 @@ int run(int clients, int scans, int connects, double latency_goal_ms, const std:
     std::fflush(stdout);
   };
   DaemonOptions o = test_daemon(dir.path(), recordings().person);
-  std::erase(o.settings, std::string("worker_nice=0"));  // the latencies are the product's: its default worker_nice
+  std::erase(o.settings, kTestWorkerNice);  // the latencies are the product's: its default worker_nice
   o.settings.push_back(std::string("shape_model=") + FM_SHAPE_MODEL_FILE);
   o.settings.push_back(std::string("pose_model=") + FM_FACE_MODEL_FILE);
   o.settings.push_back("client_request_timeout_s=3");
