@@ -131,6 +131,14 @@ endif()
 if(FM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+# The focal lengths from the simulated calibration board (issue 16): a few hundred thousand
+# pixels per case, plain double arithmetic.
+fm_add_test(fm_test_calib
+  SOURCES algo/calib/board_calibration_test.cpp
+  LIBS fm_algo_calib fm_sim LABELS algo
+  QEMU_SKIP "BoardCalibration.HoldsFartherAndTurnedInItsPlane:BoardCalibration.UsesTheHolesInViewWhenTheBoardIsCut:BoardCalibration.RefusesWhatIsNotTheBoard"
+  QEMU_SKIP_WHY "the same arithmetic as RecoversAUnitsFocalLengths on other poses, and refusals decided by counts and thresholds")
+
 fm_add_test(fm_test_stats
   SOURCES algo/stats/special_functions_test.cpp algo/stats/univariate_test.cpp
           algo/stats/bivariate_test.cpp algo/stats/cfa_test.cpp

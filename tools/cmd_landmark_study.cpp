@@ -62,6 +62,7 @@ struct StudyOptions {
   MeasurementParams params;
   HeadFinderOptions head;
   sim::SensorErrors errors;  // the simulated sensor's systematic errors (the same for every recording)
+  RecordingOptions recording;  // --intrinsics: the unit's calibrated intrinsics (facemorph calibrate)
 };
 
 int fail(const std::string& what, int status) {
@@ -146,7 +147,7 @@ Measured measure(FaceMeasurer& m, const FaceLandmarks& lm, const MeasurementPara
   return out;
 }
 
-Result<Row> run_subject(const StudyOptions& o, const std::string& family, const ssm::ShapeModel& model,
+Result<Row> run_subject(const StudyOptions& o, const ReplayOptions& replay, const std::string& family, const ssm::ShapeModel& model,
                         const pose::FaceModel* face, int i, std::mt19937& rng) {
   std::uniform_real_distribution<double> fat_d(0.0, 1.0), size_d(0.9, 1.1);
   HeadChoice c;
@@ -182,7 +183,7 @@ Result<Row> run_subject(const StudyOptions& o, const std::string& family, const 
   if (!mt.ok) return make_error(ErrorCode::kNumerical, "true head: " + mt.error);
   r.truth = mt.value;
   r.ab_lowest_true_mm = mt.ab_lowest_mm;
-  auto run = reconstruct_recording(dir, face, nullptr, &model);
+  auto run = reconstruct_recording(dir, face, nullptr, &model, replay);
   if (!run) {
     r.reasons = "reconstruction: " + run.error().message;
     return r;
@@ -406,6 +407,8 @@ int run_study(const StudyOptions& o) {
   if (!model) return fail(model.error().message, kExitBadInput);
   auto face = head_finder_model(o.head);
   if (!face) return fail(face.error().message, kExitBadInput);
+  auto replay = replay_options(o.recording);
+  if (!replay) return fail(replay.error().message, kExitBadInput);
   std::error_code ec;
   fs::create_directories(o.work, ec);
   if (ec) return fail("cannot create " + o.work + ": " + ec.message(), kExitBadInput);
@@ -415,13 +418,17 @@ int run_study(const StudyOptions& o) {
   if (o.errors.any()) {
     j["params"]["sensor_errors"] = sensor_errors_to_json(o.errors);
   }
+  if (replay->intrinsics) {
+    const Intrinsics& K = *replay->intrinsics;
+    j["params"]["intrinsics"] = {{"file", o.recording.intrinsics}, {"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}};
+  }
   for (const std::string& family : o.families) {
     if (family != "ours" && family != "foreign") return fail("unknown family " + family + " (ours, foreign)", kExitBadInput);
     const std::uint32_t base = family == "foreign" ? o.foreign_seed_base : o.seed_base;
     std::mt19937 rng(family == "foreign" ? base ^ 0x9e3779b9u : base);
     std::vector<Row> rows;
     for (int i = 0; i < o.subjects; ++i) {
-      auto r = run_subject(o, family, model->model, *face ? &**face : nullptr, i, rng);
+      auto r = run_subject(o, *replay, family, model->model, *face ? &**face : nullptr, i, rng);
       if (!r) return fail(family + " subject " + std::to_string(base + static_cast<std::uint32_t>(i)) + ": " + r.error().message, kExitInternal);
       csv += csv_row(*r) + "\n";
       std::fprintf(stderr, "%s\n", csv_row(*r).c_str());
@@ -466,6 +473,7 @@ void add_landmark_study_command(CLI::App& app, Runner& chosen) {
       ->check(CLI::Range(0.5, 3.0))
       ->capture_default_str();
   add_head_finder_options(*sub, o->head);
+  add_recording_options(*sub, o->recording);
   sub->callback([o, &chosen] { chosen = [o] { return run_study(*o); }; });
 }
 

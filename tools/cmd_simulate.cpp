@@ -4,6 +4,9 @@
 //   [--background wall|none] [--seed S] [--preview-png P.png]
 //   [--scene clean|room] [--hand-frames A:B] [--turn-speed F] [--empty-frames N] [--labels]
 //   [--depth-format raw11|mm]
+// facemorph simulate --scene board --out DIR [--board-columns 5 --board-rows 4 --board-spacing-mm 100
+//   --board-hole-mm 50] [--distance-m D] [--frames N] [sensor errors] [--format ...]: the
+//   calibration board of `facemorph calibrate` instead of a head (groundtruth/board.json).
 // Writes a fakenect recording of the acquisition protocol with its ground truth; with --labels
 // or any clutter also groundtruth/labels/NNNN.pgm (sim::PixelLabel per pixel) and frames.csv.
 // --depth-format mm: the frames in millimetres (as an OpenNI2 sensor gives them) instead of
@@ -34,6 +37,8 @@ struct SimulateOptions {
   bool accel = false;
   int rgb_every = 6;
   sim::SensorErrors errors;
+  calib::BoardTarget board;  // --scene board
+  double board_spacing_mm = 100.0, board_hole_mm = 50.0;
 };
 
 // "A:B" with 0 <= A <= B, else the one-line reason.
@@ -53,7 +58,36 @@ int fail(const std::string& what, int status) {
   return status;
 }
 
+// --scene board: the calibration board of `facemorph calibrate`, no head.
+int run_board(const SimulateOptions& o) {
+  SimulationSpec spec;
+  spec.acq = o.acq;
+  spec.scene = o.scene;
+  spec.labels = o.labels;
+  spec.noise = o.noise;
+  spec.preview_png = o.preview_png;
+  spec.format = o.format;
+  spec.accel = o.accel;
+  spec.rgb_every = o.rgb_every;
+  spec.groundtruth_dir = o.groundtruth_out;
+  spec.depth_format = o.depth_format;
+  spec.errors = o.errors;
+  if (!o.hand_frames.empty()) return fail("--scene board: no hand", kExitBadInput);
+  calib::BoardTarget target = o.board;
+  target.spacing_m = o.board_spacing_mm * 1e-3;
+  target.hole_diameter_m = o.board_hole_mm * 1e-3;
+  if (target.hole_diameter_m >= 0.8 * target.spacing_m) return fail("--board-hole-mm must be below 0.8 x --board-spacing-mm", kExitBadInput);
+  sim::BoardPose pose;
+  pose.distance_m = o.acq.distance_m;
+  auto frames = write_board_recording(spec, target, pose, o.out_dir);
+  if (!frames) return fail(frames.error().message, kExitBadInput);
+  std::printf("facemorph simulate: %d frames of a %d x %d hole board (%.0f mm spacing) at %.2f m written to %s\n", *frames,
+              target.columns, target.rows, o.board_spacing_mm, pose.distance_m, o.out_dir.c_str());
+  return kExitOk;
+}
+
 int run_simulate(const SimulateOptions& o) {
+  if (o.scene == "board") return run_board(o);
   auto head = load_head(o.head);
   if (!head) return fail(head.error().message, kExitBadInput);
   SimulationSpec spec;
@@ -103,8 +137,9 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
   sub->add_option("--preview-png", o->preview_png, "write the first depth frame as a PNG");
   sub->add_option("--scene", o->scene,
                   "clean, or room: hair cap (seen poorly), chair back, a second person behind, the wall 2 m behind, "
-                  "a hand over frames 60:70 unless --hand-frames says otherwise; room implies --labels")
-      ->check(CLI::IsMember({"clean", "room"}))
+                  "a hand over frames 60:70 unless --hand-frames says otherwise; room implies --labels; or board: the "
+                  "calibration board of `facemorph calibrate` held still at --distance-m, a wall 0.6 m behind it, no head")
+      ->check(CLI::IsMember({"clean", "room", "board"}))
       ->capture_default_str();
   sub->add_option("--hand-frames", o->hand_frames, "A:B: a hand passes 0.22 m in front of the face in frames A..B")
       ->check([](const std::string& s) { return parse_hand_frames(s, nullptr, nullptr); });
@@ -134,6 +169,12 @@ void add_simulate_command(CLI::App& app, Runner& chosen) {
                   "round(z * 1000), 0 = no data, as OpenNI2 gives them; sidecar depth_format \"mm\"; --format facemorph only)")
       ->check(CLI::IsMember({"raw11", "mm"}))
       ->capture_default_str();
+  sub->add_option("--board-columns", o->board.columns, "--scene board: holes per row")->check(CLI::Range(2, 20))->capture_default_str();
+  sub->add_option("--board-rows", o->board.rows, "--scene board: rows of holes")->check(CLI::Range(2, 20))->capture_default_str();
+  sub->add_option("--board-spacing-mm", o->board_spacing_mm, "--scene board: hole centre to centre")
+      ->check(CLI::Range(20.0, 500.0))
+      ->capture_default_str();
+  sub->add_option("--board-hole-mm", o->board_hole_mm, "--scene board: hole diameter")->check(CLI::Range(5.0, 400.0))->capture_default_str();
   sub->callback([o, &chosen] { chosen = [o] { return run_simulate(*o); }; });
 }
 

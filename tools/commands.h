@@ -28,5 +28,6 @@ void add_scan_command(CLI::App& app, Runner& chosen);
 void add_landmark_study_command(CLI::App& app, Runner& chosen);
 void add_pose_command(CLI::App& app, Runner& chosen);
 void add_pose_model_command(CLI::App& app, Runner& chosen);
+void add_calibrate_command(CLI::App& app, Runner& chosen);
 
 }  // namespace fm::tools

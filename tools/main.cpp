@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     fm::tools::add_landmark_study_command(app, chosen);
     fm::tools::add_pose_command(app, chosen);
     fm::tools::add_pose_model_command(app, chosen);
+    fm::tools::add_calibrate_command(app, chosen);
     try {
       app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {

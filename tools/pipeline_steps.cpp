@@ -17,7 +17,9 @@
 
 #include "algo/pose/pose_angles.h"
 #include "drivers/depth/fakenect_recording.h"
+#include "sim/calibration_board.h"
 #include "sim/preview.h"
+#include "sim/random.h"
 #include "storage/files/atomic_write.h"
 #include "storage/files/landmarks_json.h"
 #include "storage/files/ply.h"
@@ -215,6 +217,88 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   }
   if (auto s = writer->finish(); !s) return std::move(s).error();
   return renderer.num_frames();
+}
+
+Result<int> write_board_recording(const SimulationSpec& spec, const calib::BoardTarget& target, const sim::BoardPose& pose,
+                                  const std::filesystem::path& dir) {
+  const bool record_format = spec.format == "fakenect-record";
+  if (!record_format && spec.format != "facemorph") return make_error(ErrorCode::kInvalidArgument, "--format: facemorph or fakenect-record");
+  if (spec.depth_format != "raw11") return make_error(ErrorCode::kInvalidArgument, "--scene board: the Kinect's disparity frames only (--depth-format raw11)");
+  if (spec.scene != "board" || spec.labels || spec.acq.clutter.hand_first >= 0 || spec.acq.clutter.empty_frames > 0) {
+    return make_error(ErrorCode::kInvalidArgument, "--scene board: no labels, hand or empty frames");
+  }
+  if (!record_format && !spec.groundtruth_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--groundtruth-out is for --format fakenect-record (ours keeps it in DIR/groundtruth)");
+  }
+  sim::KinectParams kinect;
+  kinect.noise = spec.noise == "none" ? sim::NoiseModel::kNone : sim::NoiseModel::kKinect1;
+  kinect.errors = spec.errors;
+  sim::KinectSimulator sensor(kinect);
+  const sim::BoardScene scene(target, pose);
+  nlohmann::ordered_json board = {{"columns", target.columns},
+                                  {"rows", target.rows},
+                                  {"spacing_mm", target.spacing_m * 1e3},
+                                  {"hole_diameter_mm", target.hole_diameter_m * 1e3},
+                                  {"distance_m", pose.distance_m},
+                                  {"yaw_deg", pose.yaw_deg},
+                                  {"pitch_deg", pose.pitch_deg},
+                                  {"roll_deg", pose.roll_deg},
+                                  {"wall_behind_m", pose.wall_behind_m}};
+  nlohmann::ordered_json extra;
+  extra["simulated"] = true;
+  extra["simulation"] = {{"scene", "board"}, {"board", board}, {"noise", spec.noise}, {"seed", spec.acq.seed}, {"frames", spec.acq.frames}};
+  if (spec.errors.any()) extra["simulation"]["sensor_errors"] = sensor_errors_to_json(spec.errors);
+  extra["groundtruth"] = {{"board", "groundtruth/board.json"}};
+  RecordingSidecar sidecar;
+  sidecar.intrinsics = kinect.intrinsics;
+  sidecar.sidecar_json_extra = extra.dump();
+  sidecar.write = !record_format;
+  auto writer = FakenectWriter::create(dir, sidecar);
+  if (!writer) return std::move(writer).error();
+  const std::filesystem::path gt = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
+                                   : record_format             ? std::filesystem::path()
+                                                               : dir / "groundtruth";
+  if (!gt.empty()) {
+    // The truth a calibration is checked against: the unit's real focal lengths and the holes.
+    Intrinsics truth = kinect.intrinsics;
+    truth.fx *= 1.0 + spec.errors.focal_error;
+    truth.fy *= 1.0 + spec.errors.focal_error;
+    nlohmann::ordered_json j;
+    j["board"] = board;
+    j["true_intrinsics"] = {{"fx", truth.fx}, {"fy", truth.fy}, {"cx", truth.cx}, {"cy", truth.cy}, {"width", truth.width}, {"height", truth.height}};
+    j["declared_intrinsics"] = {{"fx", kinect.intrinsics.fx}, {"fy", kinect.intrinsics.fy}, {"cx", kinect.intrinsics.cx},
+                                {"cy", kinect.intrinsics.cy}, {"width", kinect.intrinsics.width}, {"height", kinect.intrinsics.height}};
+    nlohmann::ordered_json holes = nlohmann::ordered_json::array();
+    for (const Vec3& c : scene.hole_centres_cam()) holes.push_back({c.x(), c.y(), c.z()});
+    j["hole_centres_cam_m"] = holes;
+    std::error_code ec;
+    std::filesystem::create_directories(gt, ec);
+    if (ec) return make_error(ErrorCode::kIo, "cannot create " + gt.string() + ": " + ec.message());
+    if (auto s = write_file_atomic(gt / "board.json", j.dump(2) + "\n"); !s) return std::move(s).error();
+  }
+  const std::array<std::int16_t, 3> accel = kinect_accel_counts(Vec3(0.0, 1.0, 0.0));  // a level sensor
+  const double t0 = record_format ? 1765900000.0 : 0.0;
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) * static_cast<std::size_t>(kinect.intrinsics.height));
+  std::vector<std::uint8_t> rgb;
+  for (int i = 0; i < spec.acq.frames; ++i) {
+    scene.render(sensor, sim::mix_seed(spec.acq.seed, static_cast<std::uint64_t>(i)), raw);
+    const double t = t0 + i / 30.0;
+    const auto ts = static_cast<std::uint32_t>(i) * 2000000u;
+    if (auto s = writer->write_depth(raw, t, ts); !s) return std::move(s).error();
+    if (record_format || spec.accel) {
+      if (auto s = writer->write_accel(accel, t + 0.001, ts); !s) return std::move(s).error();
+    }
+    if (record_format && spec.rgb_every > 0 && i % spec.rgb_every == 0) {
+      rgb_of_depth(raw, rgb);
+      if (auto s = writer->write_rgb(rgb, t + 0.012, ts + 700000u); !s) return std::move(s).error();
+    }
+    if (i == 0 && !spec.preview_png.empty()) {
+      const auto img = sim::depth_preview(raw, 0.5, 2.5);
+      if (auto s = write_png(spec.preview_png, img, kinect.intrinsics.width, kinect.intrinsics.height, 1); !s) return std::move(s).error();
+    }
+  }
+  if (auto s = writer->finish(); !s) return std::move(s).error();
+  return spec.acq.frames;
 }
 
 // Ground-truth head poses of a simulated recording (groundtruth/poses.csv, head-to-camera), or

@@ -21,6 +21,7 @@
 #include "algo/ssm/shape_model.h"
 #include "scan/scan_session.h"
 #include "sim/acquisition.h"
+#include "sim/calibration_board.h"
 #include "tools/head_options.h"
 
 namespace fm::tools {
@@ -57,6 +58,13 @@ bool has_clutter(const SimulationSpec& spec);
 // Writes the fakenect recording of `head` under `dir` (which must not hold one), with its
 // sidecar and ground truth. Returns the number of frames written.
 Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpec& spec, const std::filesystem::path& dir);
+
+// Writes a recording of the calibration board (`simulate --scene board`): the board held still
+// at `pose`, spec.acq.frames frames with spec's noise, seed, sensor errors and format; the
+// ground truth (groundtruth/board.json: the unit's true intrinsics, the holes' centres) where
+// write_simulated_recording puts it. Returns the number of frames written.
+Result<int> write_board_recording(const SimulationSpec& spec, const calib::BoardTarget& target, const sim::BoardPose& pose,
+                                  const std::filesystem::path& dir);
 
 struct ReconstructionRun {
   std::unique_ptr<scan::ScanSession> session;  // after build_surface(): label_and_measure() may follow

@@ -11,6 +11,10 @@ add_test(NAME cli.simulate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_simul
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.simulate PROPERTIES LABELS tools)
 fm_no_qemu(cli.simulate NO_QEMU "the simulator's arithmetic is checked under qemu by fm_test_sim, the recording format by fm_test_drivers and drivers.fakenect_replay")
+add_test(NAME cli.calibrate COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_calibrate_test.sh
+         ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
+set_tests_properties(cli.calibrate PROPERTIES LABELS tools)
+fm_no_qemu(cli.calibrate NO_QEMU "the calibration's arithmetic runs under qemu in fm_test_calib; the CLI around it is the same code on both")
 add_test(NAME cli.reconstruct COMMAND ${BASH} ${CMAKE_CURRENT_SOURCE_DIR}/cli_reconstruct_test.sh
          ${CMAKE_CROSSCOMPILING_EMULATOR} $<TARGET_FILE:facemorph>)
 set_tests_properties(cli.reconstruct PROPERTIES LABELS tools)
