@@ -31,6 +31,8 @@ set(FM_TEST_COSTS
   fm_test_surface                   2    16    36
   cli.pose                          4    16     0
   fm_test_features                  4    14    19
+  cli.calibrate                     5     9     0   # by hand, 2026-12-23, machine loaded
+  fm_test_calib                     4     8    12   # by hand, 2026-12-23, machine loaded
   cli.features                      3     9    23
   fm_test_store                     3     6    14
   drivers.fakenect_replay           2     6    44
