@@ -16,15 +16,20 @@ struct HalfEdge {
 
 bool is_degenerate(const Face& f) { return f[0] == f[1] || f[1] == f[2] || f[0] == f[2]; }
 
-// Compressed adjacency from (key, value) pairs: offsets[k]..offsets[k+1] holds key k's values.
-void build_csr(std::size_t num_keys, std::vector<std::pair<std::int32_t, std::int32_t>>& pairs,
+// Compressed adjacency from (key, value) pairs (keys < num_keys): offsets[k]..offsets[k+1]
+// holds key k's values, ascending -- the order sorting the pairs would give, by a counting sort
+// on the key (O(n + keys)) and a sort of each key's few values (a vertex has about six).
+void build_csr(std::size_t num_keys, const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs,
                std::vector<std::int32_t>& offsets, std::vector<std::int32_t>& values) {
-  std::sort(pairs.begin(), pairs.end());
   offsets.assign(num_keys + 1, 0);
   for (const auto& [k, v] : pairs) ++offsets[ix(k) + 1];
   for (std::size_t k = 0; k < num_keys; ++k) offsets[k + 1] += offsets[k];
   values.resize(pairs.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) values[i] = pairs[i].second;
+  std::vector<std::int32_t> cursor(offsets.begin(), offsets.end() - 1);
+  for (const auto& [k, v] : pairs) values[ix(cursor[ix(k)]++)] = v;
+  for (std::size_t k = 0; k < num_keys; ++k) {
+    std::sort(values.begin() + offsets[k], values.begin() + offsets[k + 1]);
+  }
 }
 
 std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t x) {
@@ -40,23 +45,37 @@ std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t x) {
 MeshTopology::MeshTopology(const TriMesh& mesh) {
   const std::size_t nv = mesh.num_vertices();
   const std::size_t nf = mesh.num_faces();
-  std::vector<HalfEdge> half;
-  half.reserve(3 * nf);
+  // Half-edges ordered by (lo, hi, face): counted into buckets by lo, each bucket (a vertex's
+  // few edges) then sorted by (hi, face). The same order as one sort of them all, in O(n).
+  std::vector<std::int32_t> bucket(nv + 1, 0);
   for (std::size_t f = 0; f < nf; ++f) {
     const Face& face = mesh.faces[f];
     if (is_degenerate(face)) continue;
-    for (std::int32_t k = 0; k < 3; ++k) {
-      const VertexId a = face[static_cast<std::size_t>(k)];
-      const VertexId b = face[static_cast<std::size_t>((k + 1) % 3)];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const VertexId a = face[k], b = face[(k + 1) % 3];
       FM_ASSERT(a >= 0 && ix(a) < nv && b >= 0 && ix(b) < nv, "face index out of range");
-      half.push_back({std::min(a, b), std::max(a, b), static_cast<FaceId>(f), k});
+      ++bucket[ix(std::min(a, b)) + 1];
     }
   }
-  std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    if (x.lo != y.lo) return x.lo < y.lo;
-    if (x.hi != y.hi) return x.hi < y.hi;
-    return x.face < y.face;
-  });
+  for (std::size_t v = 0; v < nv; ++v) bucket[v + 1] += bucket[v];
+  std::vector<HalfEdge> half(ix(bucket[nv]));
+  {
+    std::vector<std::int32_t> cursor(bucket.begin(), bucket.end() - 1);
+    for (std::size_t f = 0; f < nf; ++f) {
+      const Face& face = mesh.faces[f];
+      if (is_degenerate(face)) continue;
+      for (std::int32_t k = 0; k < 3; ++k) {
+        const VertexId a = face[static_cast<std::size_t>(k)];
+        const VertexId b = face[static_cast<std::size_t>((k + 1) % 3)];
+        half[ix(cursor[ix(std::min(a, b))]++)] = {std::min(a, b), std::max(a, b), static_cast<FaceId>(f), k};
+      }
+    }
+  }
+  for (std::size_t v = 0; v < nv; ++v) {
+    std::sort(half.begin() + bucket[v], half.begin() + bucket[v + 1], [](const HalfEdge& x, const HalfEdge& y) {
+      return x.hi != y.hi ? x.hi < y.hi : x.face < y.face;
+    });
+  }
 
   face_edges_.assign(nf, {-1, -1, -1});
   for (const HalfEdge& h : half) {
