@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numbers>
+#include <optional>
 #include <queue>
 #include <utility>
 #include <vector>
@@ -177,7 +178,8 @@ std::int64_t kept_euler_characteristic(const TriMesh& mesh, const MeshTopology& 
 // neck, at the edge of the observed region, on a 16-frame recording). The clean-up above assumes
 // genus 0: on a handle it keeps a region with a handle, or with a second boundary loop (the mouth
 // of a handle whose other end is unobserved: that "hole" belongs to the largest unobserved region,
-// so it is not filled). Then the kept region is grown again as a topological disk: from its
+// so it is not filled). In the second case (trim_to_observed) the kept region is grown again as a
+// topological disk: from its
 // densest face, the densest candidate first, a kept face joins when that keeps the region a disk,
 // i.e. it shares two edges with the region, or one edge and its third corner is not in the region
 // yet (a face refused is tried again when a neighbour joins). The faces left out are seams where
@@ -275,10 +277,17 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
     converged = !split_pinched_vertices(closed, topo, mask);
   }
   if (!converged) return make_error(ErrorCode::kNumerical, "trim: clean-up did not converge");
-  if (kept_euler_characteristic(closed, topo, mask) != 1) grow_disk(closed, topo, face_density, mask);  // a handle
   TriMesh out = extract(closed, mask);
-  const MeshTopology out_topo(out);
-  const MeshReport report = check_mesh(out, out_topo);
+  std::optional<MeshTopology> out_topo(std::in_place, out);
+  if (out_topo->boundary_loops().size() > 1 && kept_euler_characteristic(closed, topo, mask) != 1) {
+    // The mouth of a handle as a second loop: grown again as a disk. A handle with one loop (both
+    // ends observed: a foreign nose's nostrils joined inside it, say) is kept: the seam that cuts
+    // it would run through the face, there a nose tip's, and leave nothing measurable.
+    grow_disk(closed, topo, face_density, mask);
+    out = extract(closed, mask);
+    out_topo.emplace(out);
+  }
+  const MeshReport report = check_mesh(out, *out_topo);
   if (!report.is_clean_face_mesh()) {
     return make_error(ErrorCode::kNumerical, "trim: result is not a clean face mesh: " + report.summary());
   }

@@ -196,17 +196,20 @@ TEST_F(TrimHandle, AHandleFromTheFaceToTheUnobservedBackIsCut) {
   EXPECT_GT(total_area(*trimmed), 0.98 * total_area(plain));  // the cut is a seam of faces, not a region
 }
 
-// A handle between the two cheeks, both ends observed: the clean-up alone kept it (one boundary
-// loop, but genus 1); the trim cuts it and gives a disk.
-TEST_F(TrimHandle, AHandleInsideTheFaceIsCut) {
+// A handle between the two cheeks, both ends observed: one boundary loop, genus 1. It is kept
+// (the surface the clean-up gives, every face of it): cutting it would leave a seam through the
+// face, and on a foreign head whose nostrils Poisson joins inside the nose that seam ran 2.4 mm
+// from the nose tip and made every measurement's sphere reach the boundary.
+TEST_F(TrimHandle, AHandleInsideTheFaceIsKept) {
   const Vec3 nose = s.head.landmarks.nose_tip;
   add_handle(c.mesh, face_nearest(c.mesh, nose + Vec3(0.045, 0.0, -0.03)), face_nearest(c.mesh, nose + Vec3(-0.045, 0.0, -0.03)));
   auto trimmed = trim_to_observed(c.mesh, s.pts, tp);
   ASSERT_TRUE(trimmed.ok()) << trimmed.error().message;
   const MeshReport rep = check_mesh(*trimmed, MeshTopology(*trimmed));
   EXPECT_TRUE(rep.is_clean_face_mesh()) << rep.summary();
-  EXPECT_EQ(euler_characteristic(*trimmed), 1);
-  EXPECT_GT(total_area(*trimmed), 0.98 * total_area(plain));
+  EXPECT_EQ(rep.boundary_loops, 1);
+  EXPECT_EQ(euler_characteristic(*trimmed), -1);  // the handle is still there, no seam cut
+  EXPECT_GE(total_area(*trimmed), total_area(plain));
 }
 
 TEST(TrimToObserved, ClosedSphereWithoutSamplesIsAnError) {
