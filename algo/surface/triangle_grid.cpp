@@ -62,6 +62,12 @@ TriangleGrid::TriangleGrid(const TriMesh& mesh, double cell_m) : mesh_(&mesh) {
 void TriangleGrid::scan_cell(std::int32_t cx, std::int32_t cy, std::int32_t cz, const Vec3& q,
                              ClosestPoint& best) const {
   if (cx < 0 || cy < 0 || cz < 0 || cx >= nx_ || cy >= ny_ || cz >= nz_) return;
+  // A cell farther from q than the best so far holds no closer point of a triangle that is not
+  // also registered in a nearer cell (a triangle is in every cell its box meets, so the cell of
+  // its closest point is one of them): skipped, the result is the same.
+  const Vec3 lo = origin_ + cell_m_ * Vec3(cx, cy, cz);
+  const Vec3 gap = (lo - q).cwiseMax(q - lo - Vec3::Constant(cell_m_)).cwiseMax(0.0);
+  if (gap.squaredNorm() > best.distance * best.distance) return;
   const std::size_t c = (ix(cz) * ix(ny_) + ix(cy)) * ix(nx_) + ix(cx);
   for (std::size_t i = ix(start_[c]); i < ix(start_[c + 1]); ++i) {
     const FaceId f = faces_[i];
