@@ -78,6 +78,7 @@ MeshTopology::MeshTopology(const TriMesh& mesh) {
   }
 
   face_edges_.assign(nf, {-1, -1, -1});
+  edges_.reserve(half.size() / 2 + 8);  // a closed mesh has half as many edges as half-edges
   for (const HalfEdge& h : half) {
     if (edges_.empty() || edges_.back().v0 != h.lo || edges_.back().v1 != h.hi) {
       edges_.push_back(Edge{h.lo, h.hi, h.face, -1, 0});
@@ -88,19 +89,33 @@ MeshTopology::MeshTopology(const TriMesh& mesh) {
     face_edges_[ix(h.face)][static_cast<std::size_t>(h.corner)] = static_cast<EdgeId>(edges_.size() - 1);
   }
 
-  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
-  pairs.reserve(2 * edges_.size());
+  // The vertices' neighbours and faces, counted then filled in place (no list of pairs): a
+  // vertex's neighbours sorted, its faces ascending as the faces are visited in order.
+  vv_offsets_.assign(nv + 1, 0);
   for (const Edge& e : edges_) {
-    pairs.emplace_back(e.v0, e.v1);
-    pairs.emplace_back(e.v1, e.v0);
+    ++vv_offsets_[ix(e.v0) + 1];
+    ++vv_offsets_[ix(e.v1) + 1];
   }
-  build_csr(nv, pairs, vv_offsets_, vv_);
-  pairs.clear();
+  for (std::size_t v = 0; v < nv; ++v) vv_offsets_[v + 1] += vv_offsets_[v];
+  vv_.resize(ix(vv_offsets_[nv]));
+  std::vector<std::int32_t> cursor(vv_offsets_.begin(), vv_offsets_.end() - 1);
+  for (const Edge& e : edges_) {
+    vv_[ix(cursor[ix(e.v0)]++)] = e.v1;
+    vv_[ix(cursor[ix(e.v1)]++)] = e.v0;
+  }
+  for (std::size_t v = 0; v < nv; ++v) std::sort(vv_.begin() + vv_offsets_[v], vv_.begin() + vv_offsets_[v + 1]);
+  vf_offsets_.assign(nv + 1, 0);
   for (std::size_t f = 0; f < nf; ++f) {
     if (is_degenerate(mesh.faces[f])) continue;
-    for (VertexId v : mesh.faces[f]) pairs.emplace_back(v, static_cast<FaceId>(f));
+    for (VertexId v : mesh.faces[f]) ++vf_offsets_[ix(v) + 1];
   }
-  build_csr(nv, pairs, vf_offsets_, vf_);
+  for (std::size_t v = 0; v < nv; ++v) vf_offsets_[v + 1] += vf_offsets_[v];
+  vf_.resize(ix(vf_offsets_[nv]));
+  cursor.assign(vf_offsets_.begin(), vf_offsets_.end() - 1);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (is_degenerate(mesh.faces[f])) continue;
+    for (VertexId v : mesh.faces[f]) vf_[ix(cursor[ix(v)]++)] = static_cast<FaceId>(f);
+  }
 
   // Boundary loops: each boundary edge is walked in the direction its one face traverses it,
   // so the face lies on the left and the loop is oriented consistently with the surface.
