@@ -45,52 +45,52 @@ std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t x) {
 MeshTopology::MeshTopology(const TriMesh& mesh) {
   const std::size_t nv = mesh.num_vertices();
   const std::size_t nf = mesh.num_faces();
-  // Half-edges ordered by (lo, hi, face): counted into buckets by lo, each bucket (a vertex's
-  // few edges) then sorted by (hi, face). The same order as one sort of them all, in O(n).
-  std::vector<std::int32_t> bucket(nv + 1, 0);
+  // The vertices' faces, counted then filled in place: ascending, as the faces are visited in order.
+  vf_offsets_.assign(nv + 1, 0);
   for (std::size_t f = 0; f < nf; ++f) {
-    const Face& face = mesh.faces[f];
-    if (is_degenerate(face)) continue;
-    for (std::size_t k = 0; k < 3; ++k) {
-      const VertexId a = face[k], b = face[(k + 1) % 3];
-      FM_ASSERT(a >= 0 && ix(a) < nv && b >= 0 && ix(b) < nv, "face index out of range");
-      ++bucket[ix(std::min(a, b)) + 1];
+    if (is_degenerate(mesh.faces[f])) continue;
+    for (VertexId v : mesh.faces[f]) {
+      FM_ASSERT(v >= 0 && ix(v) < nv, "face index out of range");
+      ++vf_offsets_[ix(v) + 1];
     }
   }
-  for (std::size_t v = 0; v < nv; ++v) bucket[v + 1] += bucket[v];
-  std::vector<HalfEdge> half(ix(bucket[nv]));
-  {
-    std::vector<std::int32_t> cursor(bucket.begin(), bucket.end() - 1);
-    for (std::size_t f = 0; f < nf; ++f) {
-      const Face& face = mesh.faces[f];
-      if (is_degenerate(face)) continue;
+  for (std::size_t v = 0; v < nv; ++v) vf_offsets_[v + 1] += vf_offsets_[v];
+  vf_.resize(ix(vf_offsets_[nv]));
+  std::vector<std::int32_t> cursor(vf_offsets_.begin(), vf_offsets_.end() - 1);
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (is_degenerate(mesh.faces[f])) continue;
+    for (VertexId v : mesh.faces[f]) vf_[ix(cursor[ix(v)]++)] = static_cast<FaceId>(f);
+  }
+
+  // The edges in (lo, hi) order, each face's edges and the faces of each edge: vertex by vertex
+  // (lo), the half-edges of its faces whose smaller end it is, ordered by (hi, face) -- the order
+  // one sort of all the half-edges by (lo, hi, face) would give, without holding them all.
+  face_edges_.assign(nf, {-1, -1, -1});
+  edges_.reserve(vf_.size() / 2 + 8);  // a closed mesh has half as many edges as corners
+  std::vector<HalfEdge> half;          // one vertex's, reused
+  for (std::size_t v = 0; v < nv; ++v) {
+    half.clear();
+    for (std::int32_t i = vf_offsets_[v]; i < vf_offsets_[v + 1]; ++i) {
+      const FaceId f = vf_[ix(i)];
+      const Face& face = mesh.faces[ix(f)];
       for (std::int32_t k = 0; k < 3; ++k) {
-        const VertexId a = face[static_cast<std::size_t>(k)];
-        const VertexId b = face[static_cast<std::size_t>((k + 1) % 3)];
-        half[ix(cursor[ix(std::min(a, b))]++)] = {std::min(a, b), std::max(a, b), static_cast<FaceId>(f), k};
+        const VertexId p = face[static_cast<std::size_t>(k)], q = face[static_cast<std::size_t>((k + 1) % 3)];
+        if (std::min(p, q) == static_cast<VertexId>(v)) half.push_back({std::min(p, q), std::max(p, q), f, k});
       }
     }
-  }
-  for (std::size_t v = 0; v < nv; ++v) {
-    std::sort(half.begin() + bucket[v], half.begin() + bucket[v + 1], [](const HalfEdge& x, const HalfEdge& y) {
-      return x.hi != y.hi ? x.hi < y.hi : x.face < y.face;
-    });
-  }
-
-  face_edges_.assign(nf, {-1, -1, -1});
-  edges_.reserve(half.size() / 2 + 8);  // a closed mesh has half as many edges as half-edges
-  for (const HalfEdge& h : half) {
-    if (edges_.empty() || edges_.back().v0 != h.lo || edges_.back().v1 != h.hi) {
-      edges_.push_back(Edge{h.lo, h.hi, h.face, -1, 0});
-    } else if (edges_.back().face_count == 1) {
-      edges_.back().f1 = h.face;
+    std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) { return x.hi != y.hi ? x.hi < y.hi : x.face < y.face; });
+    for (const HalfEdge& h : half) {
+      if (edges_.empty() || edges_.back().v0 != h.lo || edges_.back().v1 != h.hi) {
+        edges_.push_back(Edge{h.lo, h.hi, h.face, -1, 0});
+      } else if (edges_.back().face_count == 1) {
+        edges_.back().f1 = h.face;
+      }
+      ++edges_.back().face_count;
+      face_edges_[ix(h.face)][static_cast<std::size_t>(h.corner)] = static_cast<EdgeId>(edges_.size() - 1);
     }
-    ++edges_.back().face_count;
-    face_edges_[ix(h.face)][static_cast<std::size_t>(h.corner)] = static_cast<EdgeId>(edges_.size() - 1);
   }
 
-  // The vertices' neighbours and faces, counted then filled in place (no list of pairs): a
-  // vertex's neighbours sorted, its faces ascending as the faces are visited in order.
+  // The vertices' neighbours, counted then filled in place, each vertex's sorted.
   vv_offsets_.assign(nv + 1, 0);
   for (const Edge& e : edges_) {
     ++vv_offsets_[ix(e.v0) + 1];
@@ -98,24 +98,12 @@ MeshTopology::MeshTopology(const TriMesh& mesh) {
   }
   for (std::size_t v = 0; v < nv; ++v) vv_offsets_[v + 1] += vv_offsets_[v];
   vv_.resize(ix(vv_offsets_[nv]));
-  std::vector<std::int32_t> cursor(vv_offsets_.begin(), vv_offsets_.end() - 1);
+  cursor.assign(vv_offsets_.begin(), vv_offsets_.end() - 1);
   for (const Edge& e : edges_) {
     vv_[ix(cursor[ix(e.v0)]++)] = e.v1;
     vv_[ix(cursor[ix(e.v1)]++)] = e.v0;
   }
   for (std::size_t v = 0; v < nv; ++v) std::sort(vv_.begin() + vv_offsets_[v], vv_.begin() + vv_offsets_[v + 1]);
-  vf_offsets_.assign(nv + 1, 0);
-  for (std::size_t f = 0; f < nf; ++f) {
-    if (is_degenerate(mesh.faces[f])) continue;
-    for (VertexId v : mesh.faces[f]) ++vf_offsets_[ix(v) + 1];
-  }
-  for (std::size_t v = 0; v < nv; ++v) vf_offsets_[v + 1] += vf_offsets_[v];
-  vf_.resize(ix(vf_offsets_[nv]));
-  cursor.assign(vf_offsets_.begin(), vf_offsets_.end() - 1);
-  for (std::size_t f = 0; f < nf; ++f) {
-    if (is_degenerate(mesh.faces[f])) continue;
-    for (VertexId v : mesh.faces[f]) vf_[ix(cursor[ix(v)]++)] = static_cast<FaceId>(f);
-  }
 
   // Boundary loops: each boundary edge is walked in the direction its one face traverses it,
   // so the face lies on the left and the loop is oriented consistently with the surface.
