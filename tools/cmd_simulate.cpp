@@ -59,12 +59,14 @@ int fail(const std::string& what, int status) {
 }
 
 // --scene board: the calibration board of `facemorph calibrate`, no head.
-int run_board(const SimulateOptions& o) {
+// The recording's spec as the options give it (the hand frames are parsed by the head's path).
+SimulationSpec spec_of(const SimulateOptions& o) {
   SimulationSpec spec;
   spec.acq = o.acq;
   spec.scene = o.scene;
   spec.labels = o.labels;
   spec.noise = o.noise;
+  spec.background = o.background;
   spec.preview_png = o.preview_png;
   spec.format = o.format;
   spec.accel = o.accel;
@@ -72,6 +74,11 @@ int run_board(const SimulateOptions& o) {
   spec.groundtruth_dir = o.groundtruth_out;
   spec.depth_format = o.depth_format;
   spec.errors = o.errors;
+  return spec;
+}
+
+int run_board(const SimulateOptions& o) {
+  const SimulationSpec spec = spec_of(o);
   if (!o.hand_frames.empty()) return fail("--scene board: no hand", kExitBadInput);
   calib::BoardTarget target = o.board;
   target.spacing_m = o.board_spacing_mm * 1e-3;
@@ -90,25 +97,13 @@ int run_simulate(const SimulateOptions& o) {
   if (o.scene == "board") return run_board(o);
   auto head = load_head(o.head);
   if (!head) return fail(head.error().message, kExitBadInput);
-  SimulationSpec spec;
-  spec.acq = o.acq;
-  spec.scene = o.scene;
-  spec.labels = o.labels;
+  SimulationSpec spec = spec_of(o);
   if (!o.hand_frames.empty()) {
     if (const std::string e = parse_hand_frames(o.hand_frames, &spec.acq.clutter.hand_first, &spec.acq.clutter.hand_last);
         !e.empty()) {
       return fail(e, kExitBadInput);
     }
   }
-  spec.noise = o.noise;
-  spec.background = o.background;
-  spec.preview_png = o.preview_png;
-  spec.format = o.format;
-  spec.accel = o.accel;
-  spec.rgb_every = o.rgb_every;
-  spec.groundtruth_dir = o.groundtruth_out;
-  spec.depth_format = o.depth_format;
-  spec.errors = o.errors;
   auto frames = write_simulated_recording(*head, spec, o.out_dir);
   if (!frames) return fail(frames.error().message, kExitBadInput);
   std::printf("facemorph simulate: %d frames of %s written to %s\n", *frames, head->description.c_str(), o.out_dir.c_str());
