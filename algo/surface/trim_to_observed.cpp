@@ -281,8 +281,8 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
   std::optional<MeshTopology> out_topo(std::in_place, out);
   if (out_topo->boundary_loops().size() > 1 && kept_euler_characteristic(closed, topo, mask) != 1) {
     // The mouth of a handle as a second loop: grown again as a disk. A handle with one loop (both
-    // ends observed: a foreign nose's nostrils joined inside it, say) is kept: the seam that cuts
-    // it would run through the face, there a nose tip's, and leave nothing measurable.
+    // ends observed) is kept: the seam that cuts it can run through the face (on two foreign heads
+    // it passed 2.4 and 14 mm from the nose tip) and leave nothing measurable.
     grow_disk(closed, topo, face_density, mask);
     out = extract(closed, mask);
     out_topo.emplace(out);

@@ -198,8 +198,8 @@ TEST_F(TrimHandle, AHandleFromTheFaceToTheUnobservedBackIsCut) {
 
 // A handle between the two cheeks, both ends observed: one boundary loop, genus 1. It is kept
 // (the surface the clean-up gives, every face of it): cutting it would leave a seam through the
-// face, and on a foreign head whose nostrils Poisson joins inside the nose that seam ran 2.4 mm
-// from the nose tip and made every measurement's sphere reach the boundary.
+// face: on a foreign head (a handle at its nose, not examined further) that seam ran 2.4 mm from
+// the nose tip and made every measurement's sphere reach the boundary.
 TEST_F(TrimHandle, AHandleInsideTheFaceIsKept) {
   const Vec3 nose = s.head.landmarks.nose_tip;
   add_handle(c.mesh, face_nearest(c.mesh, nose + Vec3(0.045, 0.0, -0.03)), face_nearest(c.mesh, nose + Vec3(-0.045, 0.0, -0.03)));
