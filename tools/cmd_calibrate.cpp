@@ -38,10 +38,6 @@ int fail(const std::string& what, int status) {
   return status;
 }
 
-nlohmann::ordered_json intrinsics_json(const Intrinsics& K) {
-  return {{"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}, {"width", K.width}, {"height", K.height}};
-}
-
 int run_calibrate(const CalibrateOptions& o) {
   calib::BoardTarget target = o.target;
   target.spacing_m = o.spacing_mm * 1e-3;
@@ -73,7 +69,7 @@ int run_calibrate(const CalibrateOptions& o) {
   c["recording"] = o.dir;
   c["frames"] = average.frames();
   c["board"] = {{"columns", target.columns}, {"rows", target.rows}, {"spacing_mm", o.spacing_mm}, {"hole_diameter_mm", o.hole_mm}};
-  c["declared"] = intrinsics_json(K);
+  c["declared"] = intrinsics_to_json(K);
   c["declared_source"] = info.intrinsics_source;
   c["scale_x"] = cal->scale_x;
   c["scale_y"] = cal->scale_y;
@@ -88,7 +84,7 @@ int run_calibrate(const CalibrateOptions& o) {
   c["spacing_rms_mm"] = {{"declared", cal->spacing_rms_declared_m * 1e3}, {"calibrated", cal->spacing_rms_calibrated_m * 1e3}};
   c["kept"] = "principal point, depth scale (a board facing the sensor fixes neither)";
   nlohmann::ordered_json file;
-  file["intrinsics"] = intrinsics_json(cal->calibrated);
+  file["intrinsics"] = intrinsics_to_json(cal->calibrated);
   file["calibration"] = c;
   if (auto s = write_file_atomic(o.out, file.dump(2) + "\n"); !s) return fail(s.error().message, kExitBadInput);
 

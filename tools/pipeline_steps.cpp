@@ -89,6 +89,49 @@ double peak_rss_mb() {
   return static_cast<double>(ru.ru_maxrss) / 1024.0;  // Linux reports KiB
 }
 
+// What both simulated scenes (a head, the calibration board) share about their files: our
+// format or exactly fakenect-record's, where the ground truth goes (DIR/groundtruth in ours;
+// only --groundtruth-out with fakenect-record's, outside the recording) and the first time stamp.
+struct RecordingLayout {
+  bool record_format = false;
+  std::filesystem::path groundtruth;  // empty: none is written
+  double t0 = 0.0;                    // fakenect-record's stamps are the wall clock: a fixed start keeps the bytes reproducible
+};
+
+Result<RecordingLayout> recording_layout(const SimulationSpec& spec, const std::filesystem::path& dir) {
+  RecordingLayout l;
+  l.record_format = spec.format == "fakenect-record";
+  if (!l.record_format && spec.format != "facemorph") return make_error(ErrorCode::kInvalidArgument, "--format: facemorph or fakenect-record");
+  if (!l.record_format && !spec.groundtruth_dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--groundtruth-out is for --format fakenect-record (ours keeps it in DIR/groundtruth)");
+  }
+  l.groundtruth = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
+                  : l.record_format             ? std::filesystem::path()
+                                                : dir / "groundtruth";
+  l.t0 = l.record_format ? 1765900000.0 : 0.0;
+  return l;
+}
+
+// The files that go with simulated depth frame i (written at t, ts), as fakenect-record
+// interleaves them: an accelerometer dump after each depth frame (ours too with --accel), an
+// RGB frame every rgb_every; and the first frame's preview PNG if asked for.
+Status write_frame_companions(FakenectWriter& writer, const SimulationSpec& spec, const RecordingLayout& layout,
+                              std::span<const std::uint16_t> raw, const Intrinsics& K, int i, double t, std::uint32_t ts,
+                              const std::array<std::int16_t, 3>& accel, std::vector<std::uint8_t>& rgb) {
+  if (layout.record_format || spec.accel) {
+    if (auto s = writer.write_accel(accel, t + 0.001, ts); !s) return s;
+  }
+  if (layout.record_format && spec.rgb_every > 0 && i % spec.rgb_every == 0) {
+    rgb_of_depth(raw, rgb);
+    if (auto s = writer.write_rgb(rgb, t + 0.012, ts + 700000u); !s) return s;
+  }
+  if (i == 0 && !spec.preview_png.empty()) {
+    const auto img = sim::depth_preview(raw, 0.5, 2.5);
+    if (auto s = write_png(spec.preview_png, img, K.width, K.height, 1); !s) return s;
+  }
+  return {};
+}
+
 }  // namespace
 
 nlohmann::ordered_json sensor_errors_to_json(const sim::SensorErrors& e) {
@@ -145,17 +188,13 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
         "P5 8-bit, one value per pixel: 0 background/wall, 1 face, 2 neck, 3 hair, 4 torso, 5 other object";
     extra["groundtruth"]["frames"] = "groundtruth/frames.csv";
   }
-  const bool record_format = spec.format == "fakenect-record";
-  if (!record_format && spec.format != "facemorph") return make_error(ErrorCode::kInvalidArgument, "--format: facemorph or fakenect-record");
-  if (!record_format && !spec.groundtruth_dir.empty()) {
-    return make_error(ErrorCode::kInvalidArgument, "--groundtruth-out is for --format fakenect-record (ours keeps it in DIR/groundtruth)");
-  }
+  auto layout = recording_layout(spec, dir);
+  if (!layout) return std::move(layout).error();
+  const bool record_format = layout->record_format;
   if (record_format && labels && spec.groundtruth_dir.empty()) {
     return make_error(ErrorCode::kInvalidArgument, "labels and clutter need --groundtruth-out with --format fakenect-record");
   }
-  const std::filesystem::path gt = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
-                                   : record_format             ? std::filesystem::path()
-                                                               : dir / "groundtruth";
+  const std::filesystem::path& gt = layout->groundtruth;
   if (spec.depth_format != "raw11" && spec.depth_format != "mm") {
     return make_error(ErrorCode::kInvalidArgument, "--depth-format: raw11 or mm, not '" + spec.depth_format + "'");
   }
@@ -176,8 +215,6 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   // Gravity as the fixed sensor's accelerometer sees it (the head's frame has +y up).
   const std::array<std::int16_t, 3> accel =
       kinect_accel_counts(renderer.trajectory().T_cam_world.linear() * Vec3(0.0, -1.0, 0.0));
-  // fakenect-record's time stamps are the wall clock (gettimeofday); a fixed start keeps the bytes reproducible.
-  const double t0 = record_format ? 1765900000.0 : 0.0;
   std::vector<std::uint8_t> rgb;
   std::string label_bytes;
   if (labels) {
@@ -191,28 +228,18 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
   std::vector<std::uint16_t> mm(millimetres ? raw.size() : 0);
   for (int i = 0; i < renderer.num_frames(); ++i) {
     renderer.render(i, raw);
-    const double t = t0 + renderer.trajectory().time_s[static_cast<std::size_t>(i)];
+    const double t = layout->t0 + renderer.trajectory().time_s[static_cast<std::size_t>(i)];
     const auto ts = static_cast<std::uint32_t>(i) * 2000000u;
     if (millimetres) {
       // The depth each disparity stands for, rounded to the millimetre (no data stays 0).
       for (std::size_t k = 0; k < raw.size(); ++k) mm[k] = static_cast<std::uint16_t>(std::lround(kinect_raw_to_metres(raw[k]) * 1000.0));
     }
     if (auto s = writer->write_depth(millimetres ? mm : raw, t, ts); !s) return std::move(s).error();
-    if (record_format || spec.accel) {
-      if (auto s = writer->write_accel(accel, t + 0.001, ts); !s) return std::move(s).error();
-    }
-    if (record_format && spec.rgb_every > 0 && i % spec.rgb_every == 0) {
-      rgb_of_depth(raw, rgb);
-      if (auto s = writer->write_rgb(rgb, t + 0.012, ts + 700000u); !s) return std::move(s).error();
+    if (auto s = write_frame_companions(*writer, spec, *layout, raw, kinect.intrinsics, i, t, ts, accel, rgb); !s) {
+      return std::move(s).error();
     }
     if (labels) {
       if (auto s = write_label_image(gt, i, renderer.labels(), kinect.intrinsics, label_bytes); !s) return std::move(s).error();
-    }
-    if (i == 0 && !spec.preview_png.empty()) {
-      const auto img = sim::depth_preview(raw, 0.5, 2.5);
-      if (auto s = write_png(spec.preview_png, img, kinect.intrinsics.width, kinect.intrinsics.height, 1); !s) {
-        return std::move(s).error();
-      }
     }
   }
   if (auto s = writer->finish(); !s) return std::move(s).error();
@@ -221,14 +248,11 @@ Result<int> write_simulated_recording(const HeadModel& head, const SimulationSpe
 
 Result<int> write_board_recording(const SimulationSpec& spec, const calib::BoardTarget& target, const sim::BoardPose& pose,
                                   const std::filesystem::path& dir) {
-  const bool record_format = spec.format == "fakenect-record";
-  if (!record_format && spec.format != "facemorph") return make_error(ErrorCode::kInvalidArgument, "--format: facemorph or fakenect-record");
+  auto layout = recording_layout(spec, dir);
+  if (!layout) return std::move(layout).error();
   if (spec.depth_format != "raw11") return make_error(ErrorCode::kInvalidArgument, "--scene board: the Kinect's disparity frames only (--depth-format raw11)");
   if (spec.scene != "board" || spec.labels || spec.acq.clutter.hand_first >= 0 || spec.acq.clutter.empty_frames > 0) {
     return make_error(ErrorCode::kInvalidArgument, "--scene board: no labels, hand or empty frames");
-  }
-  if (!record_format && !spec.groundtruth_dir.empty()) {
-    return make_error(ErrorCode::kInvalidArgument, "--groundtruth-out is for --format fakenect-record (ours keeps it in DIR/groundtruth)");
   }
   sim::KinectParams kinect;
   kinect.noise = spec.noise == "none" ? sim::NoiseModel::kNone : sim::NoiseModel::kKinect1;
@@ -252,12 +276,10 @@ Result<int> write_board_recording(const SimulationSpec& spec, const calib::Board
   RecordingSidecar sidecar;
   sidecar.intrinsics = kinect.intrinsics;
   sidecar.sidecar_json_extra = extra.dump();
-  sidecar.write = !record_format;
+  sidecar.write = !layout->record_format;
   auto writer = FakenectWriter::create(dir, sidecar);
   if (!writer) return std::move(writer).error();
-  const std::filesystem::path gt = !spec.groundtruth_dir.empty() ? std::filesystem::path(spec.groundtruth_dir)
-                                   : record_format             ? std::filesystem::path()
-                                                               : dir / "groundtruth";
+  const std::filesystem::path& gt = layout->groundtruth;
   if (!gt.empty()) {
     // The truth a calibration is checked against: the unit's real focal lengths and the holes.
     Intrinsics truth = kinect.intrinsics;
@@ -265,9 +287,8 @@ Result<int> write_board_recording(const SimulationSpec& spec, const calib::Board
     truth.fy *= 1.0 + spec.errors.focal_error;
     nlohmann::ordered_json j;
     j["board"] = board;
-    j["true_intrinsics"] = {{"fx", truth.fx}, {"fy", truth.fy}, {"cx", truth.cx}, {"cy", truth.cy}, {"width", truth.width}, {"height", truth.height}};
-    j["declared_intrinsics"] = {{"fx", kinect.intrinsics.fx}, {"fy", kinect.intrinsics.fy}, {"cx", kinect.intrinsics.cx},
-                                {"cy", kinect.intrinsics.cy}, {"width", kinect.intrinsics.width}, {"height", kinect.intrinsics.height}};
+    j["true_intrinsics"] = intrinsics_to_json(truth);
+    j["declared_intrinsics"] = intrinsics_to_json(kinect.intrinsics);
     nlohmann::ordered_json holes = nlohmann::ordered_json::array();
     for (const Vec3& c : scene.hole_centres_cam()) holes.push_back({c.x(), c.y(), c.z()});
     j["hole_centres_cam_m"] = holes;
@@ -277,24 +298,15 @@ Result<int> write_board_recording(const SimulationSpec& spec, const calib::Board
     if (auto s = write_file_atomic(gt / "board.json", j.dump(2) + "\n"); !s) return std::move(s).error();
   }
   const std::array<std::int16_t, 3> accel = kinect_accel_counts(Vec3(0.0, 1.0, 0.0));  // a level sensor
-  const double t0 = record_format ? 1765900000.0 : 0.0;
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(kinect.intrinsics.width) * static_cast<std::size_t>(kinect.intrinsics.height));
   std::vector<std::uint8_t> rgb;
   for (int i = 0; i < spec.acq.frames; ++i) {
     scene.render(sensor, sim::mix_seed(spec.acq.seed, static_cast<std::uint64_t>(i)), raw);
-    const double t = t0 + i / 30.0;
+    const double t = layout->t0 + i / 30.0;
     const auto ts = static_cast<std::uint32_t>(i) * 2000000u;
     if (auto s = writer->write_depth(raw, t, ts); !s) return std::move(s).error();
-    if (record_format || spec.accel) {
-      if (auto s = writer->write_accel(accel, t + 0.001, ts); !s) return std::move(s).error();
-    }
-    if (record_format && spec.rgb_every > 0 && i % spec.rgb_every == 0) {
-      rgb_of_depth(raw, rgb);
-      if (auto s = writer->write_rgb(rgb, t + 0.012, ts + 700000u); !s) return std::move(s).error();
-    }
-    if (i == 0 && !spec.preview_png.empty()) {
-      const auto img = sim::depth_preview(raw, 0.5, 2.5);
-      if (auto s = write_png(spec.preview_png, img, kinect.intrinsics.width, kinect.intrinsics.height, 1); !s) return std::move(s).error();
+    if (auto s = write_frame_companions(*writer, spec, *layout, raw, kinect.intrinsics, i, t, ts, accel, rgb); !s) {
+      return std::move(s).error();
     }
   }
   if (auto s = writer->finish(); !s) return std::move(s).error();

@@ -225,7 +225,7 @@ Status FakenectWriter::finish() {
   if (j.is_discarded() || !j.is_object()) return rec_error(ErrorCode::kInvalidArgument, "sidecar extra is not a JSON object");
   const Intrinsics& K = sidecar_.intrinsics;
   j["sensor"] = sidecar_.sensor;
-  j["intrinsics"] = {{"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}, {"width", K.width}, {"height", K.height}};
+  j["intrinsics"] = intrinsics_to_json(K);
   j["depth_format"] = depth_format_name(sidecar_.encoding);
   j["frames"] = std::count_if(index_.begin(), index_.end(), [](const std::string& n) { return n[0] == 'd'; });
   if (sidecar_.write) {
@@ -234,6 +234,10 @@ Status FakenectWriter::finish() {
   std::string index;
   for (const std::string& name : index_) index += name + "\n";
   return write_file_atomic(dir_ / "INDEX.txt", index);
+}
+
+nlohmann::ordered_json intrinsics_to_json(const Intrinsics& K) {
+  return {{"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}, {"width", K.width}, {"height", K.height}};
 }
 
 Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path) {

@@ -26,6 +26,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "drivers/depth/depth_source.h"
 
 namespace fm {
@@ -107,6 +109,10 @@ Result<Intrinsics> read_intrinsics_file(const std::filesystem::path& path);
 
 // The same from text in memory (read_intrinsics_file's parser; the fuzz target's entry point).
 Result<Intrinsics> parse_intrinsics_json(std::string_view text);
+
+// The object read_intrinsics_file reads ({"fx","fy","cx","cy","width","height"}): what the
+// sidecar, `facemorph calibrate` and the board's ground truth write.
+nlohmann::ordered_json intrinsics_to_json(const Intrinsics& K);
 
 // A sidecar's text (facemorph.json, as ReplaySource::open reads it) over `info`: "sensor"
 // (string, required), "intrinsics" (as read_intrinsics_file), "depth_format" (optional).
