@@ -23,6 +23,12 @@ void add_quad(TriMesh& m, const Vec3& a, const Vec3& b, const Vec3& c, const Vec
   m.faces.push_back(Face{base, static_cast<VertexId>(base + 3), static_cast<VertexId>(base + 2)});
 }
 
+// Hole (row, col)'s centre in the board's frame: the grid centred on the origin.
+Vec3 hole_centre(const calib::BoardTarget& t, int row, int col) {
+  const double x0 = -0.5 * t.spacing_m * (t.columns - 1), y0 = -0.5 * t.spacing_m * (t.rows - 1);
+  return {x0 + col * t.spacing_m, y0 + row * t.spacing_m, 0.0};
+}
+
 }  // namespace
 
 TriMesh make_hole_board(const calib::BoardTarget& t, double margin_m, int segments) {
@@ -30,10 +36,9 @@ TriMesh make_hole_board(const calib::BoardTarget& t, double margin_m, int segmen
   FM_ASSERT(t.columns >= 1 && t.rows >= 1 && t.hole_diameter_m < t.spacing_m, "make_hole_board: bad target");
   TriMesh m;
   const double s = t.spacing_m, r = 0.5 * t.hole_diameter_m;
-  const double x0 = -0.5 * s * (t.columns - 1), y0 = -0.5 * s * (t.rows - 1);
   for (int row = 0; row < t.rows; ++row) {
     for (int col = 0; col < t.columns; ++col) {
-      const Vec3 c(x0 + col * s, y0 + row * s, 0.0);
+      const Vec3 c = hole_centre(t, row, col);
       // Ring between the hole's polygon and the cell's square, sampled at the same angles (the
       // square's corners fall on samples since segments is a multiple of 8).
       for (int k = 0; k < segments; ++k) {
@@ -47,11 +52,11 @@ TriMesh make_hole_board(const calib::BoardTarget& t, double margin_m, int segmen
     }
   }
   if (margin_m > 0.0) {  // the frame around the cells
-    const double ix = 0.5 * s * t.columns, iy = 0.5 * s * t.rows, ox = ix + margin_m, oy = iy + margin_m;
-    add_quad(m, Vec3(-ox, -oy, 0), Vec3(ox, -oy, 0), Vec3(ox, -iy, 0), Vec3(-ox, -iy, 0));
-    add_quad(m, Vec3(-ox, iy, 0), Vec3(ox, iy, 0), Vec3(ox, oy, 0), Vec3(-ox, oy, 0));
-    add_quad(m, Vec3(-ox, -iy, 0), Vec3(-ix, -iy, 0), Vec3(-ix, iy, 0), Vec3(-ox, iy, 0));
-    add_quad(m, Vec3(ix, -iy, 0), Vec3(ox, -iy, 0), Vec3(ox, iy, 0), Vec3(ix, iy, 0));
+    const double hx = 0.5 * s * t.columns, hy = 0.5 * s * t.rows, ox = hx + margin_m, oy = hy + margin_m;
+    add_quad(m, Vec3(-ox, -oy, 0), Vec3(ox, -oy, 0), Vec3(ox, -hy, 0), Vec3(-ox, -hy, 0));
+    add_quad(m, Vec3(-ox, hy, 0), Vec3(ox, hy, 0), Vec3(ox, oy, 0), Vec3(-ox, oy, 0));
+    add_quad(m, Vec3(-ox, -hy, 0), Vec3(-hx, -hy, 0), Vec3(-hx, hy, 0), Vec3(-ox, hy, 0));
+    add_quad(m, Vec3(hx, -hy, 0), Vec3(ox, -hy, 0), Vec3(ox, hy, 0), Vec3(hx, hy, 0));
   }
   return m;
 }
@@ -63,9 +68,8 @@ BoardScene::BoardScene(const calib::BoardTarget& t, const BoardPose& pose, doubl
                                 .toRotationMatrix();
   const Vec3 centre(0.0, 0.0, pose.distance_m);
   for (const Vec3& p : board_.vertices) board_cam_.push_back(R * p + centre);
-  const double x0 = -0.5 * t.spacing_m * (t.columns - 1), y0 = -0.5 * t.spacing_m * (t.rows - 1);
   for (int row = 0; row < t.rows; ++row) {
-    for (int col = 0; col < t.columns; ++col) holes_cam_.push_back(R * Vec3(x0 + col * t.spacing_m, y0 + row * t.spacing_m, 0.0) + centre);
+    for (int col = 0; col < t.columns; ++col) holes_cam_.push_back(R * hole_centre(t, row, col) + centre);
   }
   const double z = pose.distance_m + pose.wall_behind_m, h = 2.0 * z;
   wall_cam_ = {Vec3(-h, -h, z), Vec3(h, -h, z), Vec3(h, h, z), Vec3(-h, h, z)};
