@@ -139,11 +139,14 @@ Result<BoardCalibration> calibrate_from_board(std::span<const float> depth, cons
     if (window[static_cast<std::size_t>(b)] > window[static_cast<std::size_t>(best)]) best = b;
   }
   const double z_lo = kMinDepth + best * kHistBin, z_hi = z_lo + kHistWindow * kHistBin;
+  std::vector<Vec3> cloud(depth.size(), Vec3::Zero());  // each pixel's point (z = 0: no data)
   std::vector<Vec3> pts;
   for (int v = 0; v < H; ++v) {
     for (int u = 0; u < W; ++u) {
       const double z = depth[at(u, v)];
-      if (z >= z_lo && z < z_hi) pts.push_back(K.backproject(u, v, z));
+      if (z <= 0.0) continue;
+      cloud[at(u, v)] = K.backproject(u, v, z);
+      if (z >= z_lo && z < z_hi) pts.push_back(cloud[at(u, v)]);
     }
   }
   Plane plane = fit_plane(pts);
@@ -151,13 +154,8 @@ Result<BoardCalibration> calibrate_from_board(std::span<const float> depth, cons
   for (int it = 0; it < 5; ++it) {
     const double thr = std::max(band, 3.0 * rms);
     std::vector<Vec3> in;
-    for (int v = 0; v < H; ++v) {
-      for (int u = 0; u < W; ++u) {
-        const double z = depth[at(u, v)];
-        if (z <= 0.0) continue;
-        const Vec3 p = K.backproject(u, v, z);
-        if (std::abs(plane.distance(p)) < (it == 0 ? 0.02 : thr)) in.push_back(p);
-      }
+    for (const Vec3& p : cloud) {
+      if (p.z() > 0.0 && std::abs(plane.distance(p)) < (it == 0 ? 0.02 : thr)) in.push_back(p);
     }
     if (in.size() < 3 || static_cast<double>(in.size()) < need) {
       return not_found("calibration: the nearest large surface is not flat: is the board nearer than anything else?");
@@ -172,13 +170,10 @@ Result<BoardCalibration> calibrate_from_board(std::span<const float> depth, cons
   // 2. The holes: enclosed regions off the plane.
   std::vector<std::uint8_t> board(depth.size(), 0);
   int board_pixels = 0;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const double z = depth[at(u, v)];
-      if (z > 0.0 && std::abs(plane.distance(K.backproject(u, v, z))) < thr) {
-        board[at(u, v)] = 1;
-        ++board_pixels;
-      }
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud[i].z() > 0.0 && std::abs(plane.distance(cloud[i])) < thr) {
+      board[i] = 1;
+      ++board_pixels;
     }
   }
   const auto ray = [&K](double u, double v) { return Vec3((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0); };
