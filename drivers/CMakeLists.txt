@@ -2,7 +2,7 @@
 # v1 through libfreenect, OpenNI2 devices (Asus Xtion, PrimeSense, Orbbec) and .oni playback.
 add_library(fm_drv_depth depth/fakenect_recording.cpp depth/live_frame_ring.cpp depth/freenect_source.cpp
                          depth/openni2_source.cpp)
-target_link_libraries(fm_drv_depth PUBLIC fm_algo_core PRIVATE fm_storage_files nlohmann_json::nlohmann_json PkgConfig::FREENECT Threads::Threads fm_warnings)
+target_link_libraries(fm_drv_depth PUBLIC fm_algo_core nlohmann_json::nlohmann_json PRIVATE fm_storage_files PkgConfig::FREENECT Threads::Threads fm_warnings)  # nlohmann: intrinsics_to_json in the header
 target_link_libraries(fm_drv_depth PRIVATE PkgConfig::OPENNI2)  # only openni2_source.cpp includes its headers
 
 # drivers/leds: StatusLeds (the hardware's small interface), the pure LedController and state
