@@ -32,7 +32,7 @@ check foreign-head 0 head --family foreign --subject-seed 9 --sex f --fat 0.5 --
       --landmarks-out "$work/foreign_true.json"
 check foreign-refused 3 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
 grep -q "outside the shape model's span" "$work/err" && ok "foreign head: out of span" || bad "foreign head: $(cat "$work/err")"
-has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm
+has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm refinement_mm nonrigid
 
 # The full chain on a short recording.
 check simulate 0 simulate --out "$work/rec" --subject-seed 7 --sex m --fat 0.4 --frames 40
