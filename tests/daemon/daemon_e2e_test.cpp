@@ -844,17 +844,61 @@ TEST(Daemon, AKinectThatGoesAwayEndsTheScanAndComesBack) {
 // OpenNI2 through the real daemon: .oni playback (sensor=oni:FILE, the OniFile driver) and a
 // live device (sensor=openni2:Dummy, the DummyDevice driver through the frame ring).
 //
-// What cannot be tested here, and why: a scan whose measurements match the replay of the same
-// frames. OpenNI2 2.2 writes .oni files only through openni::Recorder, which records the stream
-// of an opened device, and the only device that opens on these machines is the DummyDevice:
-// its frames are its own fixed pattern (a 320x240 image, 2000 mm along the top row and no data
-// elsewhere) and OpenNI2's API has no way to put other frames into a stream. A .oni of a
-// simulated head would need an .oni writer of our own (the record layout, the node and property
-// records OniFile checks, the frames uncompressed or in the 16z codec); there is none yet. So
-// the .oni tests check what the daemon does with a real OniFile recording: it opens it, says
-// what it is in status, reads every frame of it in a scan (which ends without a head, nothing
-// stored), and refuses a missing or unplayable file at start with one line. The measurements of
-// millimetre depth against disparity are checked in-process (tests/tools/depth_format_test.cpp).
+// OpenNI2 2.2 writes .oni files only through openni::Recorder, which records the stream of an
+// opened device, and the only device that opens on these machines is the DummyDevice (its
+// frames are its own fixed pattern: 320x240, 2000 mm along the top row, no data elsewhere). So a
+// head reaches OpenNI2 through an .oni file that the tests write record by record as that
+// Recorder does (write_oni, tests/support/oni_recording.h), uncompressed: OniFile plays it
+// behind the real libOpenNI2 API. The Dummy's own recordings check what the daemon does with a
+// file OpenNI2 wrote itself: it opens it, says what it is in status, reads every frame of it in a
+// scan (which ends without a head, nothing stored), and refuses a missing or unplayable file at
+// start with one line. Not tested here: a live OpenNI2 sensor's frames and its unplugging (no
+// such device; the Dummy cannot be unplugged).
+
+// A head through OpenNI2: the millimetre twin of a simulated recording (the frames an OpenNI2
+// sensor gives: `facemorph simulate --depth-format mm`), written as an .oni and played by OniFile,
+// scans as the replay of that twin does. Same frames, same intrinsics (intrinsics = the twin's
+// sidecar for both: an .oni keeps only the field of view, and OpenNI2 puts the principal point at
+// the image centre, half a pixel from the simulated Kinect's), time stamps rounded to the .oni's
+// microseconds: the measurements agree to rounding (1e-9 relative: the time stamps enter only
+// the pose filter's step, which moves its prediction by far less than the ICP's tolerance). The
+// millimetre frames against their disparity originals: tests/tools/depth_format_test.cpp.
+TEST(Daemon, ScansAHeadThroughOpenNi2LikeTheReplayOfItsFrames) {
+  TempDir dir;
+  const fs::path mm = dir.path() / "mm", oni = dir.path() / "head.oni";
+  tools::HeadChoice choice;  // the harness's person (recordings().person), in millimetres
+  choice.subject_seed = 4;
+  choice.sex = "f";
+  choice.fat = 0.5;
+  auto head = tools::load_head(choice);
+  ASSERT_TRUE(head.ok());
+  tools::SimulationSpec spec;
+  spec.acq.frames = 50;
+  spec.acq.seed = 3;
+  spec.depth_format = "mm";
+  ASSERT_TRUE(tools::write_simulated_recording(*head, spec, mm).ok());
+  const int frames = oni_from_recording(mm, oni);
+  ASSERT_EQ(frames, 50);
+  const std::string intrinsics = "intrinsics=" + (mm / "facemorph.json").string();
+  fs::create_directories(dir.path() / "a");
+  fs::create_directories(dir.path() / "b");
+  DaemonOptions through_oni = with_models(test_daemon(dir.path() / "a", mm));
+  through_oni.sensor = "oni:" + oni.string();
+  through_oni.settings.push_back(intrinsics);
+  DaemonOptions replay = with_models(test_daemon(dir.path() / "b", mm));
+  replay.settings.push_back(intrinsics);
+  const json a = scan_once(through_oni, "Ona"), b = scan_once(replay, "Ona");
+  ASSERT_EQ(b.value("outcome", std::string()), "stored") << b.dump();
+  ASSERT_EQ(a.value("outcome", std::string()), "stored") << a.dump();
+  EXPECT_EQ(a.value("frames_read", -1), frames) << a.dump();
+  EXPECT_EQ(a.value("frames_dropped", -1), 0) << a.dump();
+  for (const char* k : {"morpho_e", "morpho_g", "annuli", "ab", "d_eye_mm"}) {
+    const double x = a["scan"][k].get<double>(), y = b["scan"][k].get<double>();
+    std::fprintf(stderr, "  %s: OpenNI2 (.oni) %.9g, replay %.9g\n", k, x, y);
+    EXPECT_NEAR(x / y, 1.0, 1e-9) << k;
+  }
+}
+
 fs::path dummy_oni(const fs::path& dir, bool playable, int* frames) {
   const fs::path file = dir / (playable ? "dummy_cropping.oni" : "dummy.oni");
   (void)record_dummy(file, 8);

@@ -357,6 +357,57 @@ TEST(OpenNi2Source, AnOniRecordingPlaysEveryFrameAsFastAsReadThenEnds) {
   std::printf("[ info     ] %d frames as fast as read in %.3f s\n", r.frames, took_s);
 }
 
+// An .oni written record by record (test::write_oni: what the daemon's OpenNI2 head scan plays)
+// plays through OniFile with every sample, time stamp and frame number as written, and its field
+// of view gives back the focal lengths it was written from (OniFile reports the field of view as
+// a float: 1e-6 relative), the principal point at the image centre.
+TEST(OpenNi2Source, AnOniWrittenFrameByFramePlaysBackExactly) {
+  Intrinsics K;
+  K.fx = 580.5;
+  K.fy = 577.25;
+  constexpr int kFrames = 6;
+  std::vector<std::vector<std::uint16_t>> frames(kFrames);
+  std::vector<std::uint64_t> stamps(kFrames);
+  for (int k = 0; k < kFrames; ++k) {
+    auto& f = frames[static_cast<std::size_t>(k)];
+    f.resize(static_cast<std::size_t>(K.width * K.height));
+    for (std::size_t i = 0; i < f.size(); ++i) f[i] = static_cast<std::uint16_t>((i * 7 + static_cast<std::size_t>(k) * 131) % 9000);
+    f[static_cast<std::size_t>(k)] = 0;  // no data
+    stamps[static_cast<std::size_t>(k)] = 1000 + static_cast<std::uint64_t>(k) * 33333;
+  }
+  const fs::path file = temp_path("written");
+  ASSERT_TRUE(test::write_oni(file, K, frames, stamps));
+  auto src = make_openni2_source(oni_file(file));
+  ASSERT_TRUE(src.ok()) << src.error().message;
+  DepthSource& s = **src;
+  EXPECT_EQ(s.info().encoding, DepthEncoding::kMillimetres);
+  EXPECT_EQ(s.info().intrinsics_source, "device");
+  const Intrinsics& got = s.info().intrinsics;
+  EXPECT_EQ(got.width, K.width);
+  EXPECT_EQ(got.height, K.height);
+  EXPECT_NEAR(got.fx / K.fx, 1.0, 1e-6);
+  EXPECT_NEAR(got.fy / K.fy, 1.0, 1e-6);
+  EXPECT_EQ(got.cx, (K.width - 1) / 2.0);
+  EXPECT_EQ(got.cy, (K.height - 1) / 2.0);
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(K.width * K.height));
+  for (int k = 0; k < kFrames; ++k) {
+    auto m = s.read(raw);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    ASSERT_TRUE(m->has_value()) << "frame " << k;
+    EXPECT_EQ((*m)->index, k);
+    EXPECT_EQ((*m)->source_index, k);
+    EXPECT_EQ((*m)->timestamp, stamps[static_cast<std::size_t>(k)]);
+    EXPECT_NEAR((*m)->time_s, k * 0.033333, 1e-12);
+    EXPECT_TRUE(raw == frames[static_cast<std::size_t>(k)]) << "frame " << k << " differs";
+  }
+  auto end = s.read(raw);
+  ASSERT_TRUE(end.ok());
+  EXPECT_FALSE(end->has_value());
+  EXPECT_EQ(s.frames_dropped(), 0u);
+  src->reset();
+  fs::remove(file);
+}
+
 TEST(OpenNi2Source, AnOniRecordingPlaysPacedAtItsOwnSpeed) {
   const Recording& r = dummy_recording();
   auto src = make_openni2_source(oni_file(r.playable, true));

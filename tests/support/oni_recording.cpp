@@ -3,6 +3,8 @@
 #include <OpenNI.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <mutex>
@@ -11,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "drivers/depth/fakenect_recording.h"
 #include "drivers/depth/openni2_source.h"
 
 namespace fm::test {
@@ -55,7 +58,8 @@ void wait_for(Capture& cap, std::size_t n) {
 // included), u32 payload size, u64 undo position} + fields + payload, up to an END record.
 // A property record's fields: {u32 n, name with its NUL (n bytes), u32 size, data}.
 constexpr std::uint32_t kRecordMagic = 0x0052494E;
-constexpr std::uint32_t kIntProperty = 0x03, kGeneralProperty = 0x06, kNewData = 0x0A, kEnd = 0x0B;
+constexpr std::uint32_t kIntProperty = 0x03, kGeneralProperty = 0x06, kNodeRemoved = 0x07, kNodeDataBegin = 0x08,
+                        kNodeStateReady = 0x09, kNewData = 0x0A, kEnd = 0x0B, kNodeAdded = 0x0D, kSeekTable = 0x0E;
 constexpr std::size_t kFileHeader = 24, kRecordHeader = 28;
 
 std::uint32_t u32_at(const std::string& b, std::size_t at) {
@@ -65,6 +69,45 @@ std::uint32_t u32_at(const std::string& b, std::size_t at) {
 }
 void put_u32(std::string& b, std::uint32_t v) {
   for (int k = 0; k < 4; ++k) b.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+}
+void put_u64(std::string& b, std::uint64_t v) {
+  for (int k = 0; k < 8; ++k) b.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+}
+void put_f64(std::string& b, double v) {
+  std::uint64_t u = 0;
+  std::memcpy(&u, &v, sizeof u);
+  put_u64(b, u);
+}
+// A string field: its length with the NUL, then the characters and the NUL.
+void put_name(std::string& b, const std::string& name) {
+  put_u32(b, static_cast<std::uint32_t>(name.size() + 1));
+  b.append(name);
+  b.push_back('\0');
+}
+
+// One record: the header (fields size counts the header), `fields`, then `payload_size` bytes
+// of payload that the caller appends.
+void put_record(std::string& b, std::uint32_t type, std::uint32_t node, const std::string& fields, std::uint32_t payload_size,
+                std::uint64_t undo) {
+  put_u32(b, kRecordMagic);
+  put_u32(b, type);
+  put_u32(b, node);
+  put_u32(b, static_cast<std::uint32_t>(kRecordHeader + fields.size()));
+  put_u32(b, payload_size);
+  put_u64(b, undo);
+  b.append(fields);
+}
+void put_property(std::string& b, std::uint32_t type, const std::string& name, const std::string& data) {
+  std::string f;
+  put_name(f, name);
+  put_u32(f, static_cast<std::uint32_t>(data.size()));
+  f.append(data);
+  put_record(b, type, 1, f, 0, 0);
+}
+void put_int_property(std::string& b, const std::string& name, std::uint64_t v) {
+  std::string d;
+  put_u64(d, v);
+  put_property(b, kIntProperty, name, d);
 }
 
 // The threads of this process now (/proc/self/task).
@@ -158,5 +201,118 @@ OniPatch inspect_oni(const fs::path& path, bool add_cropping) {
   return out;
 }
 
+bool write_oni(const fs::path& path, const Intrinsics& K, std::span<const std::vector<std::uint16_t>> frames,
+               std::span<const std::uint64_t> timestamps_us) {
+  const auto w = static_cast<std::uint32_t>(K.width), h = static_cast<std::uint32_t>(K.height);
+  const std::uint32_t frame_bytes = w * h * 2;
+  EXPECT_EQ(frames.size(), timestamps_us.size());
+  EXPECT_FALSE(frames.empty());
+  if (frames.empty() || frames.size() != timestamps_us.size()) return false;
+  for (const auto& f : frames) {
+    EXPECT_EQ(f.size(), std::size_t{w} * h);
+    if (f.size() != std::size_t{w} * h) return false;
+  }
+  const auto n = static_cast<std::uint32_t>(frames.size());
+  // The file header: "NI10", version 1.0.1.0, the greatest time stamp (the Recorder leaves it
+  // at -1), the greatest node id.
+  std::string b("NI10", 4);
+  b.append("\x01\x00\x01\x00\x00\x00\x00\x00", 8);
+  put_u64(b, ~std::uint64_t{0});
+  put_u32(b, 1);
+  // The node, its codec, frame count, time span and the seek table's place (filled in below).
+  const std::size_t node_at = b.size();
+  std::string node;
+  put_name(node, "Depth");
+  put_u32(node, 2);           // XN_NODE_TYPE_DEPTH
+  node.append("NONE", 4);     // XN_CODEC_UNCOMPRESSED
+  put_u32(node, n);
+  put_u64(node, timestamps_us.front());
+  put_u64(node, timestamps_us.back());
+  const std::size_t seek_field = b.size() + kRecordHeader + node.size();
+  put_u64(node, 0);
+  put_record(b, kNodeAdded, 1, node, 0, 0);
+  // Its properties, as the Recorder writes a depth stream's.
+  put_int_property(b, "oniRequiredFrameSize", frame_bytes);
+  put_property(b, kGeneralProperty, "xnCropping", std::string(12, '\0'));  // off: u32 enabled, u16 x, y, width, height
+  put_int_property(b, "xnDeviceMaxDepth", 10000);
+  put_int_property(b, "xnSupportedMapOutputModesCount", 1);
+  std::string mode;  // XnMapOutputMode: u32 x resolution, y resolution, fps
+  put_u32(mode, w);
+  put_u32(mode, h);
+  put_u32(mode, 30);
+  put_property(b, kGeneralProperty, "xnSupportedMapOutputModes", mode);
+  put_property(b, kGeneralProperty, "xnMapOutputMode", mode);
+  std::string formats;
+  put_u32(formats, 8);
+  put_property(b, kGeneralProperty, "xnSupportedPixelFormats", formats);
+  put_int_property(b, "xnPixelFormat", 4);
+  put_int_property(b, "oniPixelFormat", 100);  // ONI_PIXEL_FORMAT_DEPTH_1_MM
+  std::string fov;  // XnFieldOfView: double horizontal, vertical (radians)
+  put_f64(fov, 2.0 * std::atan(K.width / (2.0 * K.fx)));
+  put_f64(fov, 2.0 * std::atan(K.height / (2.0 * K.fy)));
+  put_property(b, kGeneralProperty, "xnFOV", fov);
+  put_record(b, kNodeStateReady, 1, "", 0, 0);
+  std::string begin;  // frame count and greatest time stamp: the Recorder leaves them at -1
+  put_u32(begin, ~std::uint32_t{0});
+  put_u64(begin, ~std::uint64_t{0});
+  put_record(b, kNodeDataBegin, 1, begin, 0, 0);
+  // The frames; each record's undo position is the previous frame's record.
+  std::vector<std::uint64_t> at(n);
+  std::uint64_t previous = 0;
+  for (std::uint32_t k = 0; k < n; ++k) {
+    at[k] = b.size();
+    std::string f;
+    put_u64(f, timestamps_us[k]);
+    put_u32(f, k + 1);
+    put_record(b, kNewData, 1, f, frame_bytes, previous);
+    for (std::uint16_t v : frames[k]) {
+      b.push_back(static_cast<char>(v & 0xff));
+      b.push_back(static_cast<char>(v >> 8));
+    }
+    previous = at[k];
+  }
+  put_record(b, kNodeRemoved, 1, "", 0, node_at);
+  // The seek table: an empty first entry, then {time stamp, configuration 0, position} per frame.
+  const std::uint64_t seek_at = b.size();
+  std::string table;
+  table.append(20, '\0');
+  for (std::uint32_t k = 0; k < n; ++k) {
+    put_u64(table, timestamps_us[k]);
+    put_u32(table, 0);
+    put_u64(table, at[k]);
+  }
+  put_record(b, kSeekTable, 1, "", static_cast<std::uint32_t>(table.size()), 0);
+  b.append(table);
+  put_record(b, kEnd, 0, "", 0, 0);
+  std::string pos;
+  put_u64(pos, seek_at);
+  b.replace(seek_field, 8, pos);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << b;
+  out.close();
+  EXPECT_TRUE(out.good()) << path;
+  return out.good();
+}
+
+int oni_from_recording(const fs::path& recording, const fs::path& oni) {
+  auto src = ReplaySource::open(recording);
+  EXPECT_TRUE(src.ok()) << (src ? "" : src.error().message);
+  if (!src) return 0;
+  const SensorInfo& info = (*src)->info();
+  EXPECT_EQ(info.encoding, DepthEncoding::kMillimetres) << recording;
+  if (info.encoding != DepthEncoding::kMillimetres) return 0;
+  const Intrinsics& K = info.intrinsics;
+  std::vector<std::vector<std::uint16_t>> frames;
+  std::vector<std::uint64_t> stamps;
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(K.width) * static_cast<std::size_t>(K.height));
+  for (;;) {
+    auto f = (*src)->read(raw);
+    EXPECT_TRUE(f.ok()) << (f ? "" : f.error().message);
+    if (!f || !f->has_value()) break;
+    frames.push_back(raw);
+    stamps.push_back(static_cast<std::uint64_t>(std::llround((*f)->time_s * 1e6)));
+  }
+  return write_oni(oni, K, frames, stamps) ? static_cast<int>(frames.size()) : 0;
+}
 
 }  // namespace fm::test
