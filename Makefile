@@ -8,7 +8,7 @@ CMAKE_ARGS ?=
 
 HOST_PKGS := cmake g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
              libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin \
-             libopenni2-dev libsqlite3-dev libgpiod-dev systemd
+             libopenni2-dev libusb-1.0-0-dev libsqlite3-dev libgpiod-dev systemd
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
@@ -18,7 +18,7 @@ CROSS_CMAKE_ARGS ?=
 CROSS_TOOLCHAIN  := $(CURDIR)/toolchain/aarch64-linux-gnu.cmake
 # arm64 (multiarch) -dev packages the board build links; header-only ones (Eigen3, nlohmann-json,
 # CLI11) are arch "all" and come with HOST_PKGS.
-CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libopenni2-dev libsqlite3-dev libgpiod-dev
+CROSS_ARCH_PKGS  := libgtest-dev libgmock-dev libpng-dev libfreenect-dev libopenni2-dev libusb-1.0-0-dev libsqlite3-dev libgpiod-dev
 CROSS_PKGS       := g++-aarch64-linux-gnu qemu-user $(addsuffix :arm64,$(CROSS_ARCH_PKGS))
 
 .PHONY: all deps build build-asan demo test test-host test-asan cross-deps cross-build cross-test bench clean \

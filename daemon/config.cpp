@@ -142,6 +142,7 @@ const std::vector<Key>& keys() {
     v.push_back(int_key("scan_frames", &DaemonConfig::scan_frames, 10, 900));
     v.push_back(double_key("head_wait_s", &DaemonConfig::head_wait_s, 1, 600));
     v.push_back(double_key("sensor_timeout_s", &DaemonConfig::sensor_timeout_s, 0.1, 60));
+    v.push_back(choice_key("hotplug", &DaemonConfig::hotplug, {"on", "off"}));
     v.push_back(double_key("replay_rate_hz", &DaemonConfig::replay_rate_hz, 0, 120));
     v.push_back(int_key("frame_ring", &DaemonConfig::frame_ring, 2, 16));
     v.push_back(choice_key("head_finder", &DaemonConfig::head_finder, {"pose", "roi"}));

@@ -35,6 +35,7 @@ struct DaemonConfig {
   int scan_frames = 150;                               // frames from the first fused one: the protocol's turn, 5 s
   double head_wait_s = 20.0;                           // no head fused this long after scan.start: timeout
   double sensor_timeout_s = 2.0;                       // no frame this long while capturing: sensor lost
+  std::string hotplug = "on";                          // on: libusb hot-plug opens a live sensor when plugged in | off
   double replay_rate_hz = 30.0;                        // replay pacing; 0 = as fast as the pipeline takes frames
   int frame_ring = 4;                                  // frame buffers between the sensor and the worker
   int worker_nice = 5;                                 // the scan pipeline's thread: this much below the loop

@@ -148,6 +148,22 @@ Status Service::attach(std::uint64_t watchdog_usec) {
     }
     watch_sensor();
     if (!sensor_.available()) log(LogLevel::kWarning, "no sensor yet (%s): retrying every 3 s", sensor_.last_error().c_str());
+    if (cfg_.hotplug == "on") {
+      // A sensor plugged in is opened at once (below); the 3 s retry stays, for a libusb
+      // without hot-plug and for a device that enumerates but is not ready at its arrival.
+      auto h = UsbHotplug::open();
+      if (h) {
+        hotplug_ = std::move(*h);
+        for (int fd : hotplug_->poll_fds()) {
+          if (auto s = loop_.add(fd, EPOLLIN, [this](std::uint32_t) { on_usb_hotplug(); }); !s) return s;
+        }
+        hotplug_state_ = "libusb";
+        log(LogLevel::kInfo, "USB hot-plug: watching the sensors' USB ids");
+      } else {
+        hotplug_state_ = "unavailable: " + h.error().message;
+        log(LogLevel::kWarning, "%s; a sensor plugged in is found by the 3 s retry", h.error().message.c_str());
+      }
+    }
   }
   if (auto s = loop_.add(led_timer_->fd(), EPOLLIN, [this](std::uint32_t) { on_led_timer(); }); !s) return s;
   if (leds_.degraded) {
@@ -505,6 +521,19 @@ void Service::on_sensor_retry() {
   }
 }
 
+// libusb's hot-plug events: a sensor's USB device arrived (open it in half a second, when its
+// interfaces have settled: a Kinect enumerates its camera and motor one after the other) or left
+// (said; the source itself reports the loss: libfreenect's error, OpenNI2's callback, or no frame
+// for sensor_timeout_s).
+void Service::on_usb_hotplug() {
+  const UsbHotplugEvents e = hotplug_->dispatch();
+  if (e.arrived > 0) {
+    log(LogLevel::kNotice, "USB: a depth sensor was plugged in (%04x:%04x)", e.last_vendor, e.last_product);
+    if (!sensor_.available()) (void)sensor_retry_->arm(500, 3000);
+  }
+  if (e.left > 0) log(LogLevel::kNotice, "USB: a depth sensor was unplugged (%04x:%04x)", e.last_vendor, e.last_product);
+}
+
 void Service::sensor_lost(const std::string& why) {
   if (watched_sensor_fd_ >= 0) loop_.remove(watched_sensor_fd_);
   watched_sensor_fd_ = -1;
@@ -741,6 +770,11 @@ std::string Service::op_status(const Client& c, const proto::Request& r) {
                  {"live", sensor_.is_live()},
                  {"available", sensor_.available()}};
   if (!sensor_.available()) j["sensor"]["last_error"] = sensor_.last_error();
+  if (sensor_.is_live()) {
+    ojson hp{{"monitor", hotplug_state_}};
+    if (hotplug_) hp.update({{"arrived", hotplug_->total().arrived}, {"left", hotplug_->total().left}});
+    j["sensor"]["hotplug"] = std::move(hp);
+  }
   if (sensor_.is_auto()) {
     // What auto found: the device taken (the last one, after a loss) and the last enumeration.
     const auto device_json = [](const SeenDevice& d) {

@@ -28,6 +28,7 @@
 #include "daemon/sd_notify.h"
 #include "daemon/sensor.h"
 #include "daemon/worker.h"
+#include "drivers/depth/usb_hotplug.h"
 #include "drivers/leds/capture_hint.h"
 #include "drivers/leds/led_config.h"
 #include "drivers/leds/led_controller.h"
@@ -107,6 +108,7 @@ class Service {
   void on_frame_timer();
   void on_sensor();
   void on_sensor_retry();
+  void on_usb_hotplug();
   void sensor_lost(const std::string& why);
   void watch_sensor();
   void on_worker();
@@ -152,6 +154,9 @@ class Service {
   std::optional<TimerFd> housekeeping_, watchdog_, frame_timer_, head_timer_;  // made by attach()
   std::optional<TimerFd> sensor_retry_, sensor_timeout_;  // live sensors: re-open; no frame for sensor_timeout_s
   int watched_sensor_fd_ = -1;
+  // Live sensors: libusb's hot-plug (hotplug = on and libusb has it), else only the retry.
+  std::unique_ptr<UsbHotplug> hotplug_;
+  std::string hotplug_state_ = "off";  // "libusb" | "off" | "unavailable: <why>"
   OpenedLeds leds_;                 // leds_.leds never null (none when degraded)
   LedController led_controller_;    // over *leds_.leds
   CaptureHint capture_hint_;        // per scan: the pose stage's distance -> scanning or a hint

@@ -285,8 +285,10 @@ if [ $booted = yes ]; then
       [ "$(awk '/^Uid/ {print $2}' "$st")" = "$uid" ] && [ "$(awk '/^NoNewPrivs/ {print $2}' "$st")" = 1 ] \
         && [ "$(awk '/^Seccomp:/ {print $2}' "$st")" = 2 ] && [ "$(awk '/^CapBnd/ {print $2}' "$st")" = 0000000000000000 ] \
         && ok "the sandbox is on: uid facemorph, NoNewPrivs, seccomp filter, empty bounding set" || bad "sandbox: $(cat "$st")"
-      [ "$(readlink "/proc/$hpid/ns/net")" != "$(readlink "/proc/$leader/ns/net")" ] && [ "$(readlink "/proc/$hpid/ns/mnt")" != "$(readlink "/proc/$leader/ns/mnt")" ] \
-        && ok "own network namespace (PrivateNetwork) and mount namespace (ProtectSystem, PrivateTmp)" || bad "namespaces"
+      # The host's network namespace (udevd's hot-plug messages reach libusb only there; no IP
+      # socket can be made: RestrictAddressFamilies), its own mount namespace.
+      [ "$(readlink "/proc/$hpid/ns/net")" = "$(readlink "/proc/$leader/ns/net")" ] && [ "$(readlink "/proc/$hpid/ns/mnt")" != "$(readlink "/proc/$leader/ns/mnt")" ] \
+        && ok "the host's network namespace (udevd's messages), own mount namespace (ProtectSystem, PrivateTmp)" || bad "namespaces"
       ro=$(nsenter -t "$hpid" -m -- sh -c 'touch /usr/fm-probe 2>&1; touch /var/lib/facemorph/fm-probe 2>&1 && rm -f /var/lib/facemorph/fm-probe && echo state-writable' || true)
       grep -q 'Read-only file system' <<<"$ro" && grep -q state-writable <<<"$ro" && ok "in its mount namespace /usr is read-only, the state directory writable" || bad "ProtectSystem: $ro"
     else

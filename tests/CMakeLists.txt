@@ -150,8 +150,10 @@ target_compile_definitions(fm_test_stats PRIVATE FM_STATS_REF_DIR="${CMAKE_CURRE
 add_subdirectory(fuzz)
 
 fm_add_test(fm_test_drivers
-  SOURCES drivers/fakenect_recording_test.cpp
-  LIBS fm_drv_depth fm_storage_files LABELS drivers)
+  SOURCES drivers/fakenect_recording_test.cpp drivers/usb_hotplug_test.cpp
+  LIBS fm_drv_depth fm_storage_files LABELS drivers
+  QEMU_SKIP "UsbHotplug.OpensLibusb*:UsbHotplug.TwoMonitors*" QEMU_SKIP_WHY "opens a real libusb context; qemu-user has no USB (toolchain/README.md)")
+target_compile_definitions(fm_test_drivers PRIVATE FM_UDEV_RULES_FILE="${PROJECT_SOURCE_DIR}/systemd/60-facemorph.rules")
 
 # OpenNI2 itself (Debian's libopenni2 2.2 and its drivers): the DummyDevice through the live
 # ring, .oni files the suite records with OpenNI2's Recorder and plays through OniFile.

@@ -14,6 +14,9 @@ pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
 # drivers (DummyDevice, OniFile, PS1080, PSLink) are loaded at run time from OpenNI2/Drivers
 # beside the library (package libopenni2-0 of the target's architecture).
 pkg_check_modules(OPENNI2 REQUIRED IMPORTED_TARGET libopenni2)
+# libusb (1.0.26): the sensors' hot-plug callbacks (drivers/depth/usb_hotplug), a context of its
+# own beside libfreenect's (libfreenect links it too).
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET "libusb-1.0>=1.0.16")
 # libgpiod: the status LEDs (drivers/leds/gpiod_leds.cpp). Debian 12 ships 1.6, whose API 2.x
 # replaced entirely (line requests, settings objects): refuse a 2.x rather than fail to compile.
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET "libgpiod>=1.6")

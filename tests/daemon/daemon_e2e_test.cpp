@@ -827,6 +827,10 @@ TEST(Daemon, AKinectThatGoesAwayEndsTheScanAndComesBack) {
   json st = c.call("status");
   EXPECT_TRUE(st.value("ok", false));  // the daemon serves on
   EXPECT_FALSE(st["sensor"]["available"].get<bool>()) << st.dump();
+  // libusb's hot-plug is watched (a Kinect plugged in would be opened half a second after its
+  // arrival); fakenect's replay is no USB device, so no event arrives and the 3 s retry finds it.
+  EXPECT_EQ(st["sensor"]["hotplug"]["monitor"], "libusb") << st.dump();
+  EXPECT_EQ(st["sensor"]["hotplug"]["arrived"], 0) << st.dump();
   EXPECT_EQ(c.call("scan.start", {{"user", u}})["error"]["code"], "no_sensor");
   EXPECT_EQ(c.call("history", {{"user", u}})["scans"].size(), 0u);  // nothing stored
   // The retry (every 3 s) finds it again (fakenect starts its recording over).
@@ -964,12 +968,14 @@ TEST(Daemon, ScansFromALiveOpenNi2DeviceThroughTheRing) {
   DaemonOptions o = with_models(test_daemon(dir.path(), recordings().nobody));
   o.sensor = "openni2:Dummy";
   o.settings.push_back("head_wait_s=1");
+  o.settings.push_back("hotplug=off");
   Daemon d(o);
   ASSERT_TRUE(d.wait_ready(T(30))) << d.log();
   Client c(o.socket);
   const json st = c.call("status");
   const json& s = st["sensor"];
   EXPECT_EQ(s["library"], "OpenNI2") << s.dump();
+  EXPECT_EQ(s["hotplug"], json({{"monitor", "off"}})) << s.dump();
   EXPECT_TRUE(s["live"].get<bool>());
   EXPECT_TRUE(s["available"].get<bool>()) << s.dump();
   EXPECT_EQ(s["encoding"], "millimetres");
