@@ -422,7 +422,6 @@ class OniFileSource final : public DepthSource {
   Result<std::optional<FrameMeta>> read(std::span<std::uint16_t> raw) override;
   std::uint64_t frames_dropped() const noexcept override { return skipped_; }
 
-  static void ONI_CALLBACK_TYPE on_state_changed(const OniDeviceInfo* info, OniDeviceState state, void* cookie);
 
  private:
   explicit OniFileSource(OpenNi2Lease lease) : lease_(std::move(lease)) {}
@@ -430,15 +429,13 @@ class OniFileSource final : public DepthSource {
   OpenNi2Lease lease_;
   DeviceHandle device_;
   StreamHandle stream_;
-  OniCallbackHandle device_cb_ = nullptr;
-  OniDeviceCallbacks callbacks_{};
   FrameFormat format_;
   SensorInfo info_;
   std::string uri_;
   int frames_in_file_ = 0;  // 0: unknown (a recording that was not closed properly)
   int fps_ = 30;
   bool paced_ = false;
-  std::atomic<bool> eof_{false};
+  bool ended_ = false;  // the player started the file again: the recording's end
   std::int64_t emitted_ = 0;
   int last_index_ = 0;
   std::uint64_t first_timestamp_ = 0;
@@ -465,9 +462,15 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
   OniDeviceInfo di{};
   (void)oniDeviceGetInfo(dev, &di);
   src->uri_ = di.uri;
-  // Before the stream exists: no repeat (a recording ends), and the speed. -1 is OniFile's
-  // manual trigger: the player decodes the next frame only when a reader waits for one.
-  const OniBool repeat = FALSE;
+  // Before the stream exists: the speed, and repeat. -1 is OniFile's manual trigger: the player
+  // decodes the next frame only when a reader waits for one. Repeat on, though a recording
+  // ends: read() stops after the file's frame count, or when the player starts the file again.
+  // Without repeat, OniFile 2.2's player thread spins at the end of the file (its ReadNext
+  // returns at once) through its list of streams, which it walks unlocked, and destroying the
+  // stream then crashes the player (measured: a 50-frame file opened, read to its end and
+  // closed 40 times per run: without repeat 8 of 12 runs crashed, with repeat 0 of 12; closed
+  // after 25 frames, without repeat, 0 of 12).
+  const OniBool repeat = TRUE;
   const float speed = cfg.oni_paced ? 1.0f : -1.0f;
   if (oniDeviceSetProperty(dev, ONI_DEVICE_PROPERTY_PLAYBACK_REPEAT_ENABLED, &repeat, sizeof repeat) != ONI_STATUS_OK ||
       oniDeviceSetProperty(dev, ONI_DEVICE_PROPERTY_PLAYBACK_SPEED, &speed, sizeof speed) != ONI_STATUS_OK) {
@@ -496,11 +499,6 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
   src->info_ = base_info(dev, src->format_, src->stream_.get());
   src->info_.model = "oni";  // OniFile names itself ("oni File"); the recording keeps no device name
   src->info_.source = path.string();
-  src->callbacks_.deviceStateChanged = &OniFileSource::on_state_changed;
-  if (oniRegisterDeviceCallbacks(&src->callbacks_, src.get(), &src->device_cb_) != ONI_STATUS_OK) {
-    src->device_cb_ = nullptr;
-    return oni_fail(ErrorCode::kIo, what + ": cannot register for its end: " + oni_error());
-  }
   if (oniStreamStart(src->stream_.get()) != ONI_STATUS_OK) {
     return oni_fail(ErrorCode::kIo, what + ": cannot start playback: " + oni_error());
   }
@@ -508,7 +506,6 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
 }
 
 OniFileSource::~OniFileSource() {
-  if (device_cb_ != nullptr) oniUnregisterDeviceCallbacks(device_cb_);
   // The player's thread pushes frames into the stream until the device is closed: with the
   // stream destroyed under it (or, closed first, with the device) it runs into freed memory (a
   // crash inside libOniFile or libOpenNI2 at close, about 1 run in 20 with two suites in
@@ -535,26 +532,17 @@ OniFileSource::~OniFileSource() {
   }
 }
 
-void ONI_CALLBACK_TYPE OniFileSource::on_state_changed(const OniDeviceInfo* info, OniDeviceState state, void* cookie) {
-  auto* self = static_cast<OniFileSource*>(cookie);
-  if (state == ONI_DEVICE_STATE_EOF && info != nullptr && self->uri_ == info->uri) self->eof_.store(true);
-}
-
 Result<std::optional<FrameMeta>> OniFileSource::read(std::span<std::uint16_t> raw) {
   if (raw.size() != static_cast<std::size_t>(format_.width) * static_cast<std::size_t>(format_.height)) {
     return make_error(ErrorCode::kInvalidArgument, "OpenNI2: read buffer does not match the frame size");
   }
   OniStreamHandle s = stream_.get();
   for (;;) {
-    if (frames_in_file_ > 0 && last_index_ >= frames_in_file_) return std::optional<FrameMeta>{};
-    // The player raises EOF after it handed over the last frame: then a frame waits or none will.
-    const bool ended = eof_.load();
+    if (ended_ || (frames_in_file_ > 0 && last_index_ >= frames_in_file_)) return std::optional<FrameMeta>{};
     // Paced: the next frame's time is at most a frame period away (plus scheduling); as fast as
     // read: the player decodes one frame per request. Either way 2 s is a stuck player.
     int index = 0;
-    const OniStatus w = oniWaitForAnyStream(&s, 1, &index, ended ? ONI_TIMEOUT_NONE : 2000);
-    if (w != ONI_STATUS_OK) {
-      if (ended || eof_.load()) return std::optional<FrameMeta>{};
+    if (oniWaitForAnyStream(&s, 1, &index, 2000) != ONI_STATUS_OK) {
       return oni_fail(ErrorCode::kIo, "recording " + info_.source + ": no frame for 2 s after frame " + std::to_string(last_index_) +
                                           (frames_in_file_ > 0 ? " of " + std::to_string(frames_in_file_) : std::string()));
     }
@@ -562,9 +550,13 @@ Result<std::optional<FrameMeta>> OniFileSource::read(std::span<std::uint16_t> ra
     if (oniStreamReadFrame(s, &f) != ONI_STATUS_OK || f == nullptr) {
       return oni_fail(ErrorCode::kIo, "recording " + info_.source + ": cannot read a frame: " + oni_error());
     }
-    if (f->frameIndex <= last_index_) {  // a replayed frame (a seek or a repeat): not the next one
+    if (f->frameIndex <= last_index_) {
+      // The player started the file again (it repeats, see open()): the recording's end, for a
+      // file without a frame count or, paced, when its last frames were replaced unread.
+      if (frames_in_file_ > 0) skipped_ += static_cast<std::uint64_t>(frames_in_file_ - last_index_);
       oniFrameRelease(f);
-      continue;
+      ended_ = true;
+      return std::optional<FrameMeta>{};
     }
     const bool usable = format_.matches(*f);
     if (usable) format_.copy(*f, raw);

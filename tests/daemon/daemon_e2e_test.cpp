@@ -775,8 +775,8 @@ json scan_once(const DaemonOptions& o, const std::string& name) {
   (void)c.call("scan.start", {{"user", u}});
   auto ev = c.event("scan", T(120));
   json out = ev ? *ev : json{{"no_event", d.log()}};
+  out["daemon_exit"] = d.terminate(T(30));  // -1: killed by a signal (a crash) or hung
   out["daemon_log"] = d.log();
-  (void)d.terminate(T(30));
   return out;
 }
 

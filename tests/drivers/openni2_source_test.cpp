@@ -408,6 +408,35 @@ TEST(OpenNi2Source, AnOniWrittenFrameByFramePlaysBackExactly) {
   fs::remove(file);
 }
 
+// Read to its end and closed, again and again: OniFile 2.2's player thread, left at the end of a
+// file without repeat, spins through its unlocked list of streams and crashed when the stream
+// was destroyed (this test, before the source turned repeat on: 8 of 12 runs crashed; closed
+// half-way, 0 of 12). 40 files of 50 VGA frames.
+TEST(OpenNi2Source, AnOniReadToItsEndClosesCleanlyEveryTime) {
+  Intrinsics K;
+  constexpr int kFrames = 50;
+  std::vector<std::vector<std::uint16_t>> frames(kFrames, std::vector<std::uint16_t>(static_cast<std::size_t>(K.width * K.height), 800));
+  std::vector<std::uint64_t> stamps(kFrames);
+  for (int k = 0; k < kFrames; ++k) stamps[static_cast<std::size_t>(k)] = static_cast<std::uint64_t>(k) * 33333;
+  const fs::path file = temp_path("to_its_end");
+  ASSERT_TRUE(test::write_oni(file, K, frames, stamps));
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(K.width * K.height));
+  for (int round = 0; round < 40; ++round) {
+    auto src = make_openni2_source(oni_file(file));
+    ASSERT_TRUE(src.ok()) << src.error().message;
+    int got = 0;
+    for (;;) {
+      auto m = (*src)->read(raw);
+      ASSERT_TRUE(m.ok()) << m.error().message;
+      if (!m->has_value()) break;
+      ++got;
+    }
+    ASSERT_EQ(got, kFrames) << "round " << round;
+    src->reset();
+  }
+  fs::remove(file);
+}
+
 TEST(OpenNi2Source, AnOniRecordingPlaysPacedAtItsOwnSpeed) {
   const Recording& r = dummy_recording();
   auto src = make_openni2_source(oni_file(r.playable, true));
@@ -415,10 +444,16 @@ TEST(OpenNi2Source, AnOniRecordingPlaysPacedAtItsOwnSpeed) {
   const auto t0 = Clock::now();
   const std::vector<FrameMeta> metas = play(**src, r);
   const double took_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  ASSERT_EQ(static_cast<int>(metas.size()), r.frames);
+  // Every frame, except perhaps the last: the player repeats the file (see AnOniReadToItsEnd...)
+  // and, at its end, hands over the first frame again at once, which may replace the last one
+  // before it is read; then it is counted as dropped.
+  const int played = static_cast<int>(metas.size());
+  ASSERT_GE(played, r.frames - 1);
+  ASSERT_LE(played, r.frames);
+  for (int k = 0; k < played; ++k) EXPECT_EQ(metas[static_cast<std::size_t>(k)].source_index, k);
   // The player sleeps to each frame's time stamp: never faster than the recording.
-  EXPECT_GE(took_s, 0.8 * (r.frames - 1) * 0.033);
-  EXPECT_EQ((*src)->frames_dropped(), 0u);
+  EXPECT_GE(took_s, 0.8 * (played - 1) * 0.033);
+  EXPECT_EQ((*src)->frames_dropped(), static_cast<std::uint64_t>(r.frames - played));
 }
 
 TEST(OpenNi2Source, LiveAndRecordedSourcesCoexist) {
@@ -444,3 +479,4 @@ TEST(OpenNi2Source, LiveAndRecordedSourcesCoexist) {
 
 }  // namespace
 }  // namespace fm
+
