@@ -99,6 +99,7 @@ void ScanSession::start(std::optional<Vec3> gravity_cam) noexcept {
   samples_.core_ms.clear();
   points_.clear();
   normals_.clear();
+  topo_.reset();
   prev_time_s_ = 0.0;
   fused_ = 0;
   first_fused_ = first_head_ = world_frame_ = -1;
@@ -180,6 +181,7 @@ Vec3 ScanSession::volume_centre_world() const noexcept { return rec_.volume().ce
 Result<SurfaceReport> ScanSession::build_surface() {
   mesh_.vertices.clear();
   mesh_.faces.clear();
+  topo_.reset();
   if (fused_ == 0) {
     return make_error(ErrorCode::kNumerical, "no head in view in any of the " + std::to_string(frames_pushed()) + " frames");
   }
@@ -196,13 +198,13 @@ Result<SurfaceReport> ScanSession::build_surface() {
   if (!stats) return std::move(stats).error();
   rep.poisson_ms = ms_since(t_poisson);
   const auto t_trim = Clock::now();
-  auto trimmed = trim_to_observed(closed_, points_, cfg_.trim);
+  auto trimmed = trim_to_observed(closed_, points_, cfg_.trim, topo_);
   if (!trimmed) return std::move(trimmed).error();
   rep.trim_ms = ms_since(t_trim);
   const auto t_smooth = Clock::now();
-  smooth_taubin(*trimmed, cfg_.smooth);  // marching-tetrahedra facets inflate lengths and areas (smooth_mesh.h)
+  smooth_taubin(*trimmed, *topo_, cfg_.smooth);  // marching-tetrahedra facets inflate lengths and areas (smooth_mesh.h)
   rep.smooth_ms = ms_since(t_smooth);
-  rep.mesh = check_mesh(*trimmed, MeshTopology(*trimmed));
+  rep.mesh = check_mesh(*trimmed, *topo_);
   mesh_ = std::move(*trimmed);
   return rep;
 }
@@ -224,8 +226,15 @@ ScanVerdict ScanSession::label_and_measure() {
   }
   if (v.reasons.empty()) {
     const auto t_measure = Clock::now();
-    FaceMeasurer measurer(mesh_);
-    auto m = measurer.measure(v.fit->on_target, cfg_.measure);
+    // The trim's topology of mesh_ (build_surface), unless a caller changed the faces since.
+    std::optional<FaceMeasurer> measurer;
+    if (topo_ && topo_->face_component().size() == mesh_.num_faces()) {
+      measurer.emplace(mesh_, std::move(*topo_));
+    } else {
+      measurer.emplace(mesh_);
+    }
+    topo_.reset();
+    auto m = measurer->measure(v.fit->on_target, cfg_.measure);
     v.measure_ms = ms_since(t_measure);
     if (m) {
       v.measurements = std::move(*m);
@@ -233,6 +242,7 @@ ScanVerdict ScanSession::label_and_measure() {
       v.reasons.push_back(m.error().message);
     }
   }
+  topo_.reset();
   v.trusted = v.reasons.empty();
   if (v.measurements) v.ab_reason = ab_doubt(*v.measurements);
   v.ab_trusted = v.trusted && v.ab_reason.empty();

@@ -42,6 +42,7 @@
 #include "algo/core/result.h"
 #include "algo/features/face_measurements.h"
 #include "algo/mesh/mesh_checks.h"
+#include "algo/mesh/mesh_topology.h"
 #include "algo/mesh/tri_mesh.h"
 #include "algo/pose/face_model.h"
 #include "algo/pose/head_tracker.h"
@@ -205,6 +206,9 @@ class ScanSession {
   FrameRecord ignored_;
   std::vector<Vec3> points_, normals_;
   TriMesh closed_, mesh_;
+  // mesh_'s topology from the trim, shared by smoothing, the mesh check and the measurements
+  // (one build instead of four); dropped once the measurements have it, and at start().
+  std::optional<MeshTopology> topo_;
   std::optional<Vec3> gravity_cam_;
   double prev_time_s_ = 0.0;
   int fused_ = 0, first_fused_ = -1, first_head_ = -1, world_frame_ = -1;

@@ -1,6 +1,7 @@
 #include "algo/features/face_measurements.h"
 
 #include <cmath>
+#include <utility>
 #include <cstdio>
 #include <limits>
 
@@ -114,6 +115,9 @@ Result<SnappedLandmarks> snap_landmarks(const TriMesh& mesh, const FaceLandmarks
 }
 
 FaceMeasurer::FaceMeasurer(const TriMesh& mesh) : mesh_(mesh), topo_(mesh), geodesics_(mesh_, topo_) {}
+
+FaceMeasurer::FaceMeasurer(const TriMesh& mesh, MeshTopology&& topology)
+    : mesh_(mesh), topo_(std::move(topology)), geodesics_(mesh_, topo_) {}
 
 Result<double> FaceMeasurer::morpho_e(const SnappedLandmarks& lm, const MeasurementParams& p,
                                       std::vector<double>& curve) {

@@ -78,6 +78,9 @@ Result<SnappedLandmarks> snap_landmarks(const TriMesh& mesh, const FaceLandmarks
 class FaceMeasurer {
  public:
   explicit FaceMeasurer(const TriMesh& mesh);  // builds the topology (allocates)
+  // With the mesh's topology handed over (built from these faces, e.g. by trim_to_observed):
+  // the same measurements, without building it again.
+  FaceMeasurer(const TriMesh& mesh, MeshTopology&& topology);
 
   Result<FaceMeasurements> measure(const FaceLandmarks& lm, const MeasurementParams& p);
 

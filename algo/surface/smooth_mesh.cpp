@@ -27,7 +27,11 @@ void umbrella_step(TriMesh& mesh, const MeshTopology& topo, double factor, std::
 
 void smooth_taubin(TriMesh& mesh, const SmoothParams& params) {
   if (mesh.num_vertices() == 0 || params.iterations <= 0) return;
-  const MeshTopology topo(mesh);
+  smooth_taubin(mesh, MeshTopology(mesh), params);
+}
+
+void smooth_taubin(TriMesh& mesh, const MeshTopology& topo, const SmoothParams& params) {
+  if (mesh.num_vertices() == 0 || params.iterations <= 0) return;
   std::vector<Vec3> next(mesh.num_vertices());
   for (std::int32_t it = 0; it < params.iterations; ++it) {
     umbrella_step(mesh, topo, params.lambda, next);

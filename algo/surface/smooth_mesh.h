@@ -15,6 +15,7 @@
 
 #include <cstdint>
 
+#include "algo/mesh/mesh_topology.h"
 #include "algo/mesh/tri_mesh.h"
 
 namespace fm {
@@ -29,5 +30,9 @@ struct SmoothParams {
 // stay where they are (the trimmed border is already where the observation ends). Topology is
 // unchanged. Deterministic. Allocates the topology and one position buffer. Cost O(iterations x E).
 void smooth_taubin(TriMesh& mesh, const SmoothParams& params = {});
+
+// The same with the mesh's topology given (built from these faces, e.g. handed over by
+// trim_to_observed): the result is identical, without building the topology again.
+void smooth_taubin(TriMesh& mesh, const MeshTopology& topology, const SmoothParams& params = {});
 
 }  // namespace fm

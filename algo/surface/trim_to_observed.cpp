@@ -248,6 +248,13 @@ TriMesh extract(const TriMesh& mesh, const Mask& mask) {
 }  // namespace
 
 Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params) {
+  std::optional<MeshTopology> topology;
+  return trim_to_observed(closed, points, params, topology);
+}
+
+Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params,
+                                 std::optional<MeshTopology>& topology) {
+  topology.reset();
   if (closed.num_faces() == 0 || points.empty()) return make_error(ErrorCode::kInvalidArgument, "trim: empty mesh or points");
   if (!(params.density_radius_m > 0.0) || !(params.min_density_ratio > 0.0) || params.max_cleanup_rounds < 1) {
     return make_error(ErrorCode::kInvalidArgument, "trim: bad parameters");
@@ -278,7 +285,8 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
   }
   if (!converged) return make_error(ErrorCode::kNumerical, "trim: clean-up did not converge");
   TriMesh out = extract(closed, mask);
-  std::optional<MeshTopology> out_topo(std::in_place, out);
+  std::optional<MeshTopology>& out_topo = topology;
+  out_topo.emplace(out);
   if (out_topo->boundary_loops().size() > 1 && kept_euler_characteristic(closed, topo, mask) != 1) {
     // The mouth of a handle as a second loop: grown again as a disk. A handle with one loop (both
     // ends observed) is kept: the seam that cuts it can run through the face (on two foreign heads
@@ -289,6 +297,7 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
   }
   const MeshReport report = check_mesh(out, *out_topo);
   if (!report.is_clean_face_mesh()) {
+    topology.reset();
     return make_error(ErrorCode::kNumerical, "trim: result is not a clean face mesh: " + report.summary());
   }
   return out;

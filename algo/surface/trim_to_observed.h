@@ -20,9 +20,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
 
 #include "algo/core/result.h"
+#include "algo/mesh/mesh_topology.h"
 #include "algo/mesh/tri_mesh.h"
 
 namespace fm {
@@ -42,5 +44,13 @@ struct TrimParams {
 // carries the check_mesh summary). Allocates (topology, density, output). Cost O((V + F) log F +
 // V * neighbours within the radius). Deterministic. Thread-safe (no shared state).
 Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params);
+
+// The same, and on success also hands over the trimmed mesh's topology, which the trim builds
+// for its own checks anyway (on error `topology` is reset). It stays valid while the mesh's faces
+// do not change (moving vertices, as smooth_taubin does, keeps it valid), so a caller that
+// smooths, checks and measures the mesh need not build it again: in the daemon, where every
+// large buffer is mapped fresh, each build of a face's topology costs about 3,400 page faults.
+Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> points, const TrimParams& params,
+                                 std::optional<MeshTopology>& topology);
 
 }  // namespace fm

@@ -89,6 +89,25 @@ TEST(FaceMeasurements, SphereMatchesAnalyticValues) {
               100 * (m.annuli_m2 / annuli - 1), 100 * (m.ab.length_m / ab - 1));
 }
 
+// A measurer given the mesh's topology (as the scan hands over the trim's) measures the same, bit
+// for bit, as one that builds it.
+TEST(FaceMeasurements, AHandedOverTopologyGivesTheSameMeasurements) {
+  const SphereCase& s = sphere_case();
+  MeasurementParams p;
+  FaceMeasurer built(s.mesh);
+  FaceMeasurer given(s.mesh, MeshTopology(s.mesh));
+  auto a = built.measure(s.lm, p);
+  auto b = given.measure(s.lm, p);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->d_eye_m, b->d_eye_m);
+  EXPECT_EQ(a->morpho_e_m, b->morpho_e_m);
+  EXPECT_EQ(a->morpho_g_m, b->morpho_g_m);
+  EXPECT_EQ(a->morpho_e_curve_m, b->morpho_e_curve_m);
+  EXPECT_EQ(a->morpho_g_curve_m, b->morpho_g_curve_m);
+  EXPECT_EQ(a->annuli_m2, b->annuli_m2);
+  EXPECT_EQ(a->ab.length_m, b->ab.length_m);
+}
+
 TEST(FaceMeasurements, DijkstraOverestimatesGeodesicMeasures) {
   const SphereCase& s = sphere_case();
   FaceMeasurer measurer(s.mesh);

@@ -11,6 +11,7 @@
 #include "algo/mesh/mesh_checks.h"
 #include "algo/mesh/mesh_topology.h"
 #include "algo/surface/poisson_reconstructor.h"
+#include "algo/surface/smooth_mesh.h"
 #include "algo/surface/triangle_grid.h"
 #include "sim/head_generator.h"
 #include "tests/algo/surface/surface_test_util.h"
@@ -73,6 +74,60 @@ TEST(TrimToObserved, FrontOfHeadGivesCleanFaceMesh) {
   std::printf("%zu samples, h %.2f mm, closed %zu V, trimmed %zu V, face mean %.3f mm (%d vertices)\n", s.pts.size(),
               st->cell_m * 1e3, closed.num_vertices(), trimmed->num_vertices(), sum / n * 1e3, n);
   EXPECT_LT(sum / n, 0.5e-3);
+}
+
+// The trimmed mesh's topology the trim hands over is the one built from the result (so smoothing,
+// the mesh check and the measurements can share it), and smoothing with it gives the same mesh.
+void expect_same_topology(const MeshTopology& a, const MeshTopology& b, std::size_t nv, std::size_t nf) {
+  ASSERT_EQ(a.edges().size(), b.edges().size());
+  for (std::size_t e = 0; e < a.edges().size(); ++e) {
+    const Edge &x = a.edges()[e], &y = b.edges()[e];
+    ASSERT_TRUE(x.v0 == y.v0 && x.v1 == y.v1 && x.f0 == y.f0 && x.f1 == y.f1 && x.face_count == y.face_count) << "edge " << e;
+  }
+  for (std::size_t f = 0; f < nf; ++f) ASSERT_EQ(a.face_edges(static_cast<FaceId>(f)), b.face_edges(static_cast<FaceId>(f)));
+  for (std::size_t v = 0; v < nv; ++v) {
+    const auto id = static_cast<VertexId>(v);
+    ASSERT_TRUE(std::ranges::equal(a.vertex_neighbors(id), b.vertex_neighbors(id))) << "vertex " << v;
+    ASSERT_TRUE(std::ranges::equal(a.vertex_faces(id), b.vertex_faces(id))) << "vertex " << v;
+    ASSERT_EQ(a.is_boundary_vertex(id), b.is_boundary_vertex(id));
+  }
+  EXPECT_EQ(a.boundary_loops(), b.boundary_loops());
+  EXPECT_EQ(a.face_component(), b.face_component());
+  EXPECT_EQ(a.num_components(), b.num_components());
+}
+
+TEST(TrimToObserved, HandsOverTheTrimmedMeshsTopology) {
+  const FrontScan& s = front_scan();
+  PoissonConfig cfg;
+  cfg.max_resolution = 64;
+  cfg.max_points = s.pts.size();
+  PoissonReconstructor rec(cfg);
+  TriMesh closed;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, closed);
+  ASSERT_TRUE(st.ok()) << st.error().message;
+  TrimParams tp;
+  tp.density_radius_m = 2.0 * st->cell_m;
+  auto plain = trim_to_observed(closed, s.pts, tp);
+  std::optional<MeshTopology> topo;
+  auto shared = trim_to_observed(closed, s.pts, tp, topo);
+  ASSERT_TRUE(plain.ok() && shared.ok());
+  ASSERT_TRUE(topo.has_value());
+  ASSERT_EQ(plain->vertices, shared->vertices);
+  ASSERT_EQ(plain->faces, shared->faces);
+  expect_same_topology(*topo, MeshTopology(*shared), shared->num_vertices(), shared->num_faces());
+
+  smooth_taubin(*plain);
+  smooth_taubin(*shared, *topo);
+  EXPECT_EQ(plain->vertices, shared->vertices);  // bit for bit
+  expect_same_topology(*topo, MeshTopology(*shared), shared->num_vertices(), shared->num_faces());
+
+  // On an error the topology is reset.
+  TriMesh tetrahedron;
+  tetrahedron.vertices = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
+  tetrahedron.faces = {Face{0, 2, 1}, Face{0, 1, 3}, Face{0, 3, 2}, Face{1, 2, 3}};
+  const std::vector<Vec3> far{Vec3(10, 10, 10)};
+  EXPECT_FALSE(trim_to_observed(tetrahedron, far, TrimParams{}, topo).ok());
+  EXPECT_FALSE(topo.has_value());
 }
 
 // The front scan's Poisson mesh (64^3) and its cell.
