@@ -86,7 +86,7 @@ PoissonReconstructor::PoissonReconstructor(const PoissonConfig& config) : cfg_(c
     const std::size_t nodes = n * n * n;
     // Capacity for the worst case, reserved, not filled: untouched pages cost no memory
     // (RSS), so a face grid (about a third of the cube) makes resident only what it uses.
-    for (auto* v : {&levels_[l].x, &levels_[l].b, &levels_[l].r, &levels_[l].p, &levels_[l].q, &levels_[l].diag}) {
+    for (auto* v : {&levels_[l].x, &levels_[l].r, &levels_[l].p, &levels_[l].q, &levels_[l].diag}) {
       v->reserve(nodes);
     }
   }
@@ -143,7 +143,7 @@ void PoissonReconstructor::setup_grid() {
     levels_[l].nz = (cells[2] >> l) + 1;
     levels_[l].h = h * static_cast<double>(1 << l);
     Level& lv = levels_[l];
-    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) v->resize(lv.nodes());  // within the capacity
+    for (auto* v : {&lv.x, &lv.r, &lv.p, &lv.q, &lv.diag}) v->resize(lv.nodes());  // within the capacity
   }
 }
 
@@ -165,15 +165,17 @@ void PoissonReconstructor::bind_points(const Level& lv) {
   }
 }
 
+// Into lv.r (the solver starts from r = b and subtracts A x0 in place: no array for b).
 void PoissonReconstructor::build_rhs(Level& lv) {
   const std::size_t nodes = lv.nodes();
-  std::fill_n(lv.b.begin(), nodes, 0.0f);
+  std::vector<float>& b = lv.r;
+  std::fill_n(b.begin(), nodes, 0.0f);
   const auto off = corner_offsets(lv.nx, lv.ny);
   const std::array<std::size_t, 3> stride{1, ix(lv.nx), ix(lv.nx) * ix(lv.ny)};
   const std::array<std::int32_t, 3> dims{lv.nx, lv.ny, lv.nz};
   const double inv_h3 = 1.0 / (lv.h * lv.h * lv.h);
   for (std::size_t d = 0; d < 3; ++d) {
-    std::vector<float>& v = lv.r;  // scratch: component d of V at the nodes
+    std::vector<float>& v = lv.q;  // scratch: component d of V at the nodes
     std::fill_n(v.begin(), nodes, 0.0f);
     for (std::size_t k = 0; k < pos_.size(); ++k) {
       const auto w = corner_weights(frac_[k]);
@@ -188,8 +190,8 @@ void PoissonReconstructor::build_rhs(Level& lv) {
           if (c[d] + 1 >= dims[d]) continue;
           const std::size_t i = (ix(z) * ix(lv.ny) + ix(y)) * ix(lv.nx) + ix(x), j = i + stride[d];
           const float ve = half_h * (v[i] + v[j]);  // h * V on the edge
-          lv.b[i] -= ve;
-          lv.b[j] += ve;
+          b[i] -= ve;
+          b[j] += ve;
         }
       }
     }
@@ -257,11 +259,11 @@ void PoissonReconstructor::apply(const Level& lv, const std::vector<float>& in, 
 
 std::int32_t PoissonReconstructor::solve(Level& lv, double* relative_residual) {
   const std::size_t n = lv.nodes();
-  const double b_norm = std::sqrt(dot(lv.b, lv.b, n));
+  const double b_norm = std::sqrt(dot(lv.r, lv.r, n));  // r holds b (build_rhs)
   *relative_residual = 0.0;
   if (b_norm == 0.0) return 0;
   apply(lv, lv.x, lv.q);
-  for (std::size_t i = 0; i < n; ++i) lv.r[i] = lv.b[i] - lv.q[i];
+  for (std::size_t i = 0; i < n; ++i) lv.r[i] = lv.r[i] - lv.q[i];
   for (std::size_t i = 0; i < n; ++i) lv.p[i] = lv.diag[i] * lv.r[i];
   double rz = dot(lv.r, lv.p, n);
   double rr = dot(lv.r, lv.r, n);
@@ -353,7 +355,7 @@ void PoissonReconstructor::release_grids() noexcept {
 #if defined(__linux__)
   const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
   for (Level& lv : levels_) {
-    for (auto* v : {&lv.x, &lv.b, &lv.r, &lv.p, &lv.q, &lv.diag}) {
+    for (auto* v : {&lv.x, &lv.r, &lv.p, &lv.q, &lv.diag}) {
       // Whole pages inside the vector's storage only (the allocator's bookkeeping around it stays).
       const auto begin = reinterpret_cast<std::uintptr_t>(v->data());
       const std::uintptr_t end = begin + v->capacity() * sizeof(float);

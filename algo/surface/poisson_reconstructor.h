@@ -16,10 +16,11 @@
 // Grid: cubic cells; the longest side of the bounding box (plus `padding` on each side) gets
 // max_resolution cells, the other sides as many cells as they need (rounded up to a multiple of
 // 2^(levels-1)), so the grid adapts to the box (a face scan at 128: about 89 x 129 x 73 nodes,
-// 2.5 mm cells). Memory: 6 floats per node and level, reserved by the constructor for the worst
-// case (max_resolution + 1)^3 (128: about 58 MB of address space) plus about 100 bytes per point
+// 2.5 mm cells). Memory: 5 floats per node and level, reserved by the constructor for the worst
+// case (max_resolution + 1)^3 (128: about 48 MB of address space; the right-hand side lives in r until
+// the solve starts, so b needs no array of its own) plus about 100 bytes per point
 // for max_points; only the nodes of the actual grid are touched, so the resident memory is what
-// the largest grid so far used (a face at 128: about 22 MB).
+// the largest grid so far used (a face at 128: about 19 MB; 23 before b shared r).
 // Measured (x86-64 Release, one core): 80k head samples at 128 -> 0.24 s; 100k sphere samples on a
 // full 129^3 grid -> 0.7 s. Unit tests use 48-96 cells.
 #pragma once
@@ -80,7 +81,7 @@ class PoissonReconstructor {
   // Hands the grids' physical pages back to the system (madvise MADV_DONTNEED) while keeping
   // the allocation: the next reconstruct() refills them with no allocation, the kernel giving
   // zero pages on first touch. For a caller that holds the reconstructor between scans and has
-  // other work after it (the scan's trim, fit and measurements: the grids are about 22 MB of
+  // other work after it (the scan's trim, fit and measurements: the grids are about 19 MB of
   // the scan's peak). The grid values are discarded. Linux; elsewhere a no-op.
   void release_grids() noexcept;
 
@@ -88,7 +89,7 @@ class PoissonReconstructor {
   struct Level {
     std::int32_t nx = 0, ny = 0, nz = 0;
     double h = 0.0;
-    std::vector<float> x, b, r, p, q, diag;
+    std::vector<float> x, r, p, q, diag;  // r holds the right-hand side b until the solve starts
     std::size_t nodes() const { return ix(nx) * ix(ny) * ix(nz); }
   };
 
