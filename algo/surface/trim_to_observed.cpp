@@ -45,12 +45,22 @@ double median_sample_density(std::span<const Vec3> points, const PointGrid& grid
 
 FaceId other_face(const Edge& e, FaceId f) { return e.f0 == f ? e.f1 : e.f0; }
 
-// Components of the faces with mask == value (over shared edges); returns the label per face
-// (-1 elsewhere) and fills area per label.
-std::vector<std::int32_t> components(const TriMesh& mesh, const MeshTopology& topo, const Mask& mask,
-                                     std::uint8_t value, std::vector<double>& area) {
-  std::vector<std::int32_t> label(mesh.num_faces(), -1);
+// The clean-up's per-face buffers, reused by every round (a face list each: about 1.2 MB on a
+// face's closed mesh, which the daemon would otherwise map and fault in afresh each time).
+struct Scratch {
+  std::vector<std::int32_t> label;
   std::vector<FaceId> stack;
+  std::vector<double> area;
+};
+
+// Components of the faces with mask == value (over shared edges); fills the label per face
+// (-1 elsewhere) and the area per label.
+void components(const TriMesh& mesh, const MeshTopology& topo, const Mask& mask, std::uint8_t value, Scratch& s) {
+  std::vector<std::int32_t>& label = s.label;
+  std::vector<FaceId>& stack = s.stack;
+  std::vector<double>& area = s.area;
+  label.assign(mesh.num_faces(), -1);
+  stack.clear();
   area.clear();
   for (std::size_t seed = 0; seed < mesh.num_faces(); ++seed) {
     if (mask[seed] != value || label[seed] >= 0) continue;
@@ -71,7 +81,6 @@ std::vector<std::int32_t> components(const TriMesh& mesh, const MeshTopology& to
       }
     }
   }
-  return label;
 }
 
 std::int32_t largest(const std::vector<double>& area) {
@@ -86,10 +95,10 @@ std::int32_t largest(const std::vector<double>& area) {
 // only the connected surface holding the largest observed area is the face. Every face of the
 // other surfaces gets mask 2, which neither the islands nor the hole filling below touch, so an
 // unobserved bubble is not mistaken for a hole to fill.
-void exclude_minor_surfaces(const TriMesh& mesh, const MeshTopology& topo, Mask& mask) {
-  std::vector<double> area;
-  const auto surface = components(mesh, topo, Mask(mesh.num_faces(), 1), 1, area);
-  std::vector<double> observed(area.size(), 0.0);
+void exclude_minor_surfaces(const TriMesh& mesh, const MeshTopology& topo, Mask& mask, Scratch& s) {
+  components(mesh, topo, Mask(mesh.num_faces(), 1), 1, s);
+  const std::vector<std::int32_t>& surface = s.label;
+  std::vector<double> observed(s.area.size(), 0.0);
   for (std::size_t f = 0; f < mask.size(); ++f) {
     if (mask[f] == 1) observed[ix(surface[f])] += face_area(mesh, static_cast<FaceId>(f));
   }
@@ -100,10 +109,10 @@ void exclude_minor_surfaces(const TriMesh& mesh, const MeshTopology& topo, Mask&
 }
 
 // Keeps only the largest component of faces with mask == value; the others get the other value.
-bool keep_largest(const TriMesh& mesh, const MeshTopology& topo, Mask& mask, std::uint8_t value) {
-  std::vector<double> area;
-  const auto label = components(mesh, topo, mask, value, area);
-  const std::int32_t best = largest(area);
+bool keep_largest(const TriMesh& mesh, const MeshTopology& topo, Mask& mask, std::uint8_t value, Scratch& s) {
+  components(mesh, topo, mask, value, s);
+  const std::vector<std::int32_t>& label = s.label;
+  const std::int32_t best = largest(s.area);
   bool changed = false;
   for (std::size_t f = 0; f < mask.size(); ++f) {
     if (label[f] >= 0 && label[f] != best) {
@@ -260,34 +269,49 @@ Result<TriMesh> trim_to_observed(const TriMesh& closed, std::span<const Vec3> po
     return make_error(ErrorCode::kInvalidArgument, "trim: bad parameters");
   }
   if (Status s = validate_mesh_indices(closed); !s.ok()) return std::move(s).error();
-  const MeshTopology topo(closed);
-  PointGrid grid;
-  grid.build(points, params.density_radius_m);
-  const std::vector<double> density = vertex_density(closed, topo, grid, params);
-  const double threshold = params.min_density_ratio * median_sample_density(points, grid, params.density_radius_m);
+  // The closed mesh's topology and per-face buffers are freed as soon as they are done with, so
+  // that their peak and the trimmed mesh's topology's do not add up (the daemon's VmHWM).
+  std::optional<MeshTopology> closed_topo(std::in_place, closed);
+  const MeshTopology& topo = *closed_topo;
   Mask mask(closed.num_faces(), 0);
   std::vector<double> face_density(closed.num_faces());
   bool any = false;
-  for (std::size_t f = 0; f < closed.num_faces(); ++f) {
-    const Face& t = closed.faces[f];
-    const double d = (density[ix(t[0])] + density[ix(t[1])] + density[ix(t[2])]) / 3.0;
-    face_density[f] = d;
-    mask[f] = d >= threshold ? 1 : 0;
-    any |= mask[f] != 0;
+  {
+    PointGrid grid;
+    grid.build(points, params.density_radius_m);
+    const std::vector<double> density = vertex_density(closed, topo, grid, params);
+    const double threshold = params.min_density_ratio * median_sample_density(points, grid, params.density_radius_m);
+    for (std::size_t f = 0; f < closed.num_faces(); ++f) {
+      const Face& t = closed.faces[f];
+      const double d = (density[ix(t[0])] + density[ix(t[1])] + density[ix(t[2])]) / 3.0;
+      face_density[f] = d;
+      mask[f] = d >= threshold ? 1 : 0;
+      any |= mask[f] != 0;
+    }
   }
   if (!any) return make_error(ErrorCode::kNotFound, "trim: no face has enough samples nearby");
-  exclude_minor_surfaces(closed, topo, mask);
   bool converged = false;
-  for (std::int32_t round = 0; round < params.max_cleanup_rounds && !converged; ++round) {
-    keep_largest(closed, topo, mask, 1);         // islands go
-    keep_largest(closed, topo, mask, 0);         // inner holes are filled
-    converged = !split_pinched_vertices(closed, topo, mask);
+  {
+    Scratch scratch;
+    exclude_minor_surfaces(closed, topo, mask, scratch);
+    for (std::int32_t round = 0; round < params.max_cleanup_rounds && !converged; ++round) {
+      keep_largest(closed, topo, mask, 1, scratch);  // islands go
+      keep_largest(closed, topo, mask, 0, scratch);  // inner holes are filled
+      converged = !split_pinched_vertices(closed, topo, mask);
+    }
   }
   if (!converged) return make_error(ErrorCode::kNumerical, "trim: clean-up did not converge");
+  // A disk (V - E + F = 1) is never grown again: the closed mesh's topology and the densities
+  // are not needed past this point then (the usual case).
+  const bool disk = kept_euler_characteristic(closed, topo, mask) == 1;
   TriMesh out = extract(closed, mask);
+  if (disk) {
+    closed_topo.reset();
+    std::vector<double>().swap(face_density);
+  }
   std::optional<MeshTopology>& out_topo = topology;
   out_topo.emplace(out);
-  if (out_topo->boundary_loops().size() > 1 && kept_euler_characteristic(closed, topo, mask) != 1) {
+  if (!disk && out_topo->boundary_loops().size() > 1) {
     // The mouth of a handle as a second loop: grown again as a disk. A handle with one loop (both
     // ends observed) is kept: the seam that cuts it can run through the face (on two foreign heads
     // it passed 2.4 and 14 mm from the nose tip) and leave nothing measurable.
