@@ -165,10 +165,15 @@ scan::ScanConfig scan_config(const DaemonConfig& cfg, const SensorInfo& sensor) 
 
 int run(const DaemonConfig& cfg) {
   configure_log(LogConfig{parse_level(cfg.log_level)});
-  // Fixed memory over months of scans: a scan's large post-capture temporaries (the closed
-  // mesh's topology in trim, the fit's grids) are mapped and unmapped whole (a fixed mmap
-  // threshold turns off glibc's raising of it, which would keep them in the heap, fragmenting).
-  (void)::mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  // Fixed memory over months of scans: a scan's largest post-capture temporaries (the closed
+  // mesh's topology in trim, for one) are mapped and unmapped whole (a fixed mmap threshold
+  // turns off glibc's raising of it, which would keep them in the heap, fragmenting); the worker's malloc_trim(0) after each scan hands the heap's
+  // free pages back. 2 MiB, not 256 KiB: the many per-face and per-vertex arrays of 0.25-2 MB
+  // (trim's labels and densities, the face's topology, the fit's) are then reused from the heap
+  // within a scan instead of being mapped and faulted in afresh, each page at about 14 us on
+  // the development VM (docs/speed.md: after the last frame 797 -> 684 ms, VmHWM 93.2 -> 93.1 MB,
+  // RSS after the first / last of 30 scans 65728 / 65768 KiB).
+  (void)::mallopt(M_MMAP_THRESHOLD, 2 * 1024 * 1024);
   auto signals = must(SignalFd::create(), kExitInternal, "signals");  // before any thread
   const Notifier notifier = Notifier::from_environment();
   log(LogLevel::kInfo, "facemorphd %s starting: sensor %s, state %s", FM_VERSION, cfg.sensor.c_str(), cfg.state_dir.c_str());
