@@ -167,8 +167,9 @@ int run(const DaemonConfig& cfg) {
   configure_log(LogConfig{parse_level(cfg.log_level)});
   // Fixed memory over months of scans: a scan's largest post-capture temporaries (the closed
   // mesh's topology in trim, for one) are mapped and unmapped whole (a fixed mmap threshold
-  // turns off glibc's raising of it, which would keep them in the heap, fragmenting); the worker's malloc_trim(0) after each scan hands the heap's
-  // free pages back. 2 MiB, not 256 KiB: the many per-face and per-vertex arrays of 0.25-2 MB
+  // turns off glibc's raising of it, which would keep them in the heap, fragmenting); the
+  // worker's malloc_trim(0) after each scan hands the heap's free pages back.
+  // 2 MiB, not 256 KiB: the many per-face and per-vertex arrays of 0.25-2 MB
   // (trim's labels and densities, the face's topology, the fit's) are then reused from the heap
   // within a scan instead of being mapped and faulted in afresh, each page at about 14 us on
   // the development VM (docs/speed.md: after the last frame 797 -> 684 ms, VmHWM 93.2 -> 93.1 MB,
