@@ -34,6 +34,10 @@ std::string FitDoubt::text() const {
       std::snprintf(buf, sizeof buf, "the landmarks found on the scan do not form a face: %s %.1f mm (limit %.1f mm)", what,
                     value * 1e3, limit * 1e3);
       break;
+    case DoubtKind::kEyeDome:
+      std::snprintf(buf, sizeof buf, "the eyes found are not a pair of eyes' domes: %s %.2f mm (limit %.2f mm)", what,
+                    value * 1e3, limit * 1e3);
+      break;
     case DoubtKind::kLandmarkConfidence:
       std::snprintf(buf, sizeof buf, "%s confidence %.2f < %.2f", landmark_name(landmark), value, limit);
       break;
@@ -61,13 +65,20 @@ void anatomy_doubts(const ShapeFit& fit, const TrustLimits& L, std::vector<FitDo
   range("eyes off the nose's midline", std::abs(x.dot(mid - a.nose_tip)), 0.0, L.max_eye_centring_m);
   range("eyes above the nose tip", y.dot(mid - a.nose_tip), L.min_eyes_above_nose_m, L.max_eyes_above_nose_m);
   range("chin below the nose tip", y.dot(a.nose_tip - a.chin), L.min_chin_below_nose_m, L.max_chin_below_nose_m);
+  auto dome = [&](const char* what, double v, double lo, double hi) {
+    if (v < lo) out.push_back({DoubtKind::kEyeDome, -1, v, lo, what});
+    else if (v > hi) out.push_back({DoubtKind::kEyeDome, -1, v, hi, what});
+  };
+  dome("left eye's dome", fit.eye_dome_m[0], L.min_eye_dome_m, L.max_eye_dome_m);
+  dome("right eye's dome", fit.eye_dome_m[1], L.min_eye_dome_m, L.max_eye_dome_m);
+  dome("the domes' difference", std::abs(fit.eye_dome_m[0] - fit.eye_dome_m[1]), 0.0, L.max_eye_dome_difference_m);
 }
 
 }  // namespace
 
 std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits) {
   std::vector<FitDoubt> out;
-  out.reserve(12);  // at most 2 + 7 (or 2) + 4 doubts (and no false -Wstringop-overflow of g++ 12 on growth)
+  out.reserve(16);  // at most 2 + 10 (or 2) + 4 doubts (and no false -Wstringop-overflow of g++ 12 on growth)
   if (fit.rms_m > limits.max_rms_m) out.push_back({DoubtKind::kResidual, -1, fit.rms_m, limits.max_rms_m});
   if (fit.inlier_share < limits.min_inlier_share) {
     out.push_back({DoubtKind::kInlierShare, -1, fit.inlier_share, limits.min_inlier_share});

@@ -47,6 +47,16 @@ struct TrustLimits {
   double max_eye_level_m = 0.008, max_eye_centring_m = 0.008;
   double min_eyes_above_nose_m = 0.015, max_eyes_above_nose_m = 0.080;
   double min_chin_below_nose_m = 0.030, max_chin_below_nose_m = 0.120;
+  // The eyes found must also be an eye's domes, alike on both sides (ShapeFit::eye_dome_m: the
+  // least fall of the dome's rays at FitParams::eye_dome_scale_m = 4 mm). A sphere of radius R
+  // falls by about s^2 / 2R there: a cornea (R 7.2-8.4 mm) 1.0-1.1 mm, an eyeball under its lid
+  // (R 12-14 mm) 0.57-0.67 mm; the reconstruction's smoothing flattens a dome by up to a fifth,
+  // and a fall is read to about 0.1 mm on a scan. So 0.45-1.3 mm, the two within 0.4 mm. The
+  // finder itself accepts 0.35-2 mm (a lid's fold, a brow, one eye's dome against the other's
+  // flatter one): on the foreign heads 19 and 20 it found domes of 0.38 / 0.53 and 0.90 /
+  // 1.90 mm there, with eyes 3.5-5.2 mm off, which this test refuses; the trusted foreign scans
+  // whose eyes were right had 0.57-1.13 mm, alike within 0.21 mm (seeds 4, 7, 15, 26, 31, 33).
+  double min_eye_dome_m = 0.00045, max_eye_dome_m = 0.0013, max_eye_dome_difference_m = 0.0004;
 };
 
 enum class DoubtKind : std::uint8_t {
@@ -57,6 +67,7 @@ enum class DoubtKind : std::uint8_t {
   kLandmarkOffMesh,
   kLandmarkConfidence,
   kAnatomy,         // the landmarks found on the scan do not form a face (value: which test, see text)
+  kEyeDome,         // the eyes found are not an eye's domes, alike on both sides (what: which test)
 };
 
 struct FitDoubt {

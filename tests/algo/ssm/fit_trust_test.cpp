@@ -76,6 +76,7 @@ ShapeFit found_face() {
   ShapeFit f = good_fit();
   f.on_geometry = {true, true, true, true};
   f.on_target = {Vec3(0.031, 0.045, 0.07), Vec3(-0.031, 0.045, 0.07), Vec3(0.0, 0.0, 0.1), Vec3(0.0, -0.065, 0.08)};
+  f.eye_dome_m = {0.0008, 0.0009};  // corneas seen on a scan
   return f;
 }
 
@@ -101,9 +102,11 @@ TEST(FitTrust, AFaceFoundOnItsOwnGeometryIsMeasuredOutsideTheSpan) {
 
 TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
   const TrustLimits L;
-  auto one = [&](const ShapeFit& f) -> std::string {  // the only doubt, an anatomy one
+  auto one = [&](const ShapeFit& f) -> std::string {  // the only doubt, an anatomy or eye-dome one
     const auto d = assess_fit(f, L);
-    if (d.size() != 1 || d[0].kind != DoubtKind::kAnatomy) return "not one anatomy doubt but " + std::to_string(d.size());
+    if (d.size() != 1 || (d[0].kind != DoubtKind::kAnatomy && d[0].kind != DoubtKind::kEyeDome)) {
+      return "not one anatomy doubt but " + std::to_string(d.size());
+    }
     return d[0].text();
   };
   ShapeFit f = found_face();
@@ -124,6 +127,23 @@ TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
   f = found_face();
   f.on_target.chin = Vec3(0.0, -0.025, 0.09);  // a lip taken for the chin, 25 mm below the nose
   EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: chin below the nose tip 25.0 mm (limit 30.0 mm)");
+  // Domes that are not a pair of eyes (issue 14: foreign heads 19 and 20, trusted with their
+  // eyes 3.5-5.2 mm off before this test): one too flat for an eyeball, one sharper than a
+  // cornea, two unlike each other. At the limits: trusted.
+  f = found_face();
+  f.eye_dome_m = {0.00038, 0.00053};
+  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: left eye's dome 0.38 mm (limit 0.45 mm)");
+  f.eye_dome_m = {0.0009, 0.0019};
+  d = assess_fit(f, L);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].text(), "the eyes found are not a pair of eyes' domes: right eye's dome 1.90 mm (limit 1.30 mm)");
+  EXPECT_EQ(d[1].text(), "the eyes found are not a pair of eyes' domes: the domes' difference 1.00 mm (limit 0.40 mm)");
+  f.eye_dome_m = {0.0005, 0.00095};
+  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: the domes' difference 0.45 mm (limit 0.40 mm)");
+  f.eye_dome_m = {0.00046, 0.00085};  // just within each limit
+  EXPECT_TRUE(assess_fit(f, L).empty());
+  f.eye_dome_m = {0.00129, 0.00129};
+  EXPECT_TRUE(assess_fit(f, L).empty());
   // The frame is the fit's: a head turned 30 degrees about y is the same face.
   f = found_face();
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.5236, Vec3::UnitY()).toRotationMatrix();
