@@ -86,6 +86,7 @@ struct Row {
   double fat = 0.0, size = 0.0;
   int frames_total = 0, frames_fused = 0;
   bool reconstructed = false, has_landmarks = false, trusted = false, ab_trusted = false;
+  bool excluded = false;  // no ground truth to compare with (the reason in `reasons`): not in the summary
   std::array<double, 4> err_mm{kNaN, kNaN, kNaN, kNaN};
   double ipd_true_mm = kNaN, ipd_scan_mm = kNaN, fit_rms_mm = kNaN, inlier_share = kNaN, fit_ms = kNaN;
   double shape_sd = kNaN;
@@ -180,7 +181,14 @@ Result<Row> run_subject(const StudyOptions& o, const ReplayOptions& replay, cons
   r.ipd_true_mm = d_true * 1e3;
   FaceMeasurer true_m(head->mesh);
   const Measured mt = measure(true_m, truth, o.params);
-  if (!mt.ok) return make_error(ErrorCode::kNumerical, "true head: " + mt.error);
+  if (!mt.ok) {
+    // The generator's own head cannot be measured (its landmarks off its mesh, a sphere beyond
+    // it): there is no truth to compare the scan with. The subject is listed with the reason and
+    // left out of the summary; the study goes on (before 2026-12-24 it ended, every row lost).
+    r.excluded = true;
+    r.reasons = "(study) excluded: the true head cannot be measured: " + mt.error;
+    return r;
+  }
   r.truth = mt.value;
   r.ab_lowest_true_mm = mt.ab_lowest_mm;
   auto run = reconstruct_recording(dir, face, nullptr, &model, replay);
@@ -427,14 +435,20 @@ int run_study(const StudyOptions& o) {
     const std::uint32_t base = family == "foreign" ? o.foreign_seed_base : o.seed_base;
     std::mt19937 rng(family == "foreign" ? base ^ 0x9e3779b9u : base);
     std::vector<Row> rows;
+    nlohmann::ordered_json excluded = nlohmann::ordered_json::array();
     for (int i = 0; i < o.subjects; ++i) {
       auto r = run_subject(o, *replay, family, model->model, *face ? &**face : nullptr, i, rng);
       if (!r) return fail(family + " subject " + std::to_string(base + static_cast<std::uint32_t>(i)) + ": " + r.error().message, kExitInternal);
       csv += csv_row(*r) + "\n";
       std::fprintf(stderr, "%s\n", csv_row(*r).c_str());
-      rows.push_back(std::move(*r));
+      if (r->excluded) {
+        excluded.push_back({{"seed", r->seed}, {"reason", r->reasons}});
+      } else {
+        rows.push_back(std::move(*r));
+      }
     }
     j["families"][family] = summary(rows);
+    j["families"][family]["excluded"] = std::move(excluded);
   }
   if (auto s = write_file_atomic(o.out_csv, csv); !s) return fail(s.error().message, kExitBadInput);
   const std::string text = j.dump(2) + "\n";

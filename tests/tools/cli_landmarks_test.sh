@@ -45,4 +45,15 @@ has_keys "$work/prof.json" landmarks_ms measure_ms after_last_frame_ms
 check scan-bad-model 2 scan "$work/rec" --model "$work/bad.fmssm"
 check scan-missing-dir 2 scan "$work/nope"
 
+# The landmark study (issue 14): a subject whose true head cannot be measured (the foreign
+# generator's seed 38 puts its left eye 11 mm from its own mesh) is listed with the reason and
+# left out of the summary, and the study goes on (it used to end there, writing nothing).
+check study 0 landmark-study --subjects 2 --families foreign --foreign-seed-base 38 --frames 10 \
+      --work "$work/study" --out-csv "$work/study.csv" --json-out "$work/study.json"
+grep -q '^foreign,38,.*excluded: the true head cannot be measured' "$work/study.csv" \
+  && ok "study: subject 38 listed as excluded" || bad "study: subject 38: $(grep '^foreign,38' "$work/study.csv" | head -c 300)"
+grep -q '^foreign,39,' "$work/study.csv" && ok "study: went on to subject 39" || bad "study: no row for subject 39"
+grep -q '"subjects": 1,' "$work/study.json" && grep -q '"seed": 38' "$work/study.json" \
+  && ok "study: summary of 1 subject, 38 excluded" || bad "study: summary $(head -c 300 "$work/study.json")"
+
 finish
