@@ -870,15 +870,9 @@ TEST(Daemon, AKinectThatGoesAwayEndsTheScanAndComesBack) {
 TEST(Daemon, ScansAHeadThroughOpenNi2LikeTheReplayOfItsFrames) {
   TempDir dir;
   const fs::path mm = dir.path() / "mm", oni = dir.path() / "head.oni";
-  tools::HeadChoice choice;  // the harness's person (recordings().person), in millimetres
-  choice.subject_seed = 4;
-  choice.sex = "f";
-  choice.fat = 0.5;
-  auto head = tools::load_head(choice);
+  auto head = tools::load_head(person_head());  // recordings().person, in millimetres
   ASSERT_TRUE(head.ok());
-  tools::SimulationSpec spec;
-  spec.acq.frames = 50;
-  spec.acq.seed = 3;
+  tools::SimulationSpec spec = person_spec();
   spec.depth_format = "mm";
   ASSERT_TRUE(tools::write_simulated_recording(*head, spec, mm).ok());
   const int frames = oni_from_recording(mm, oni);
@@ -1258,15 +1252,9 @@ TEST(Daemon, TheLedsShowEveryStateOfAWholeReplayedScan) {
 // the 3 cm hysteresis), shows too_far once it held for the hint's settle time.
 TEST(Daemon, TheLedsSayTooFarForAHeadBeyondTheFarLimit) {
   TempDir dir;
-  tools::HeadChoice c;
-  c.subject_seed = 4;
-  c.sex = "f";
-  c.fat = 0.5;
-  auto head = tools::load_head(c);
+  auto head = tools::load_head(person_head());
   ASSERT_TRUE(head.ok());
-  tools::SimulationSpec spec;
-  spec.acq.frames = 50;
-  spec.acq.seed = 3;
+  tools::SimulationSpec spec = person_spec();
   spec.acq.distance_m = 1.15;
   const fs::path far = dir.path() / "far";
   ASSERT_TRUE(tools::write_simulated_recording(*head, spec, far).ok());

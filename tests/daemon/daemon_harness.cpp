@@ -89,6 +89,21 @@ std::string file_bytes(const fs::path& p) {
   return ss.str();
 }
 
+tools::HeadChoice person_head() {
+  tools::HeadChoice c;
+  c.subject_seed = 4;
+  c.sex = "f";
+  c.fat = 0.5;
+  return c;
+}
+
+tools::SimulationSpec person_spec() {
+  tools::SimulationSpec spec;
+  spec.acq.frames = 50;  // the whole left-right turn, three times faster than the 150-frame protocol
+  spec.acq.seed = 3;
+  return spec;
+}
+
 const Recordings& recordings() {
   static TempDir dir("fm-daemon-test");
   static const Recordings r = [] {
@@ -99,16 +114,9 @@ const Recordings& recordings() {
     out.nobody_long = dir.path() / "nobody_long";
     out.person_paced = dir.path() / "person_paced";
     fs::create_directories(out.root);
-    tools::HeadChoice c;
-    c.subject_seed = 4;
-    c.sex = "f";
-    c.fat = 0.5;
-    auto head = tools::load_head(c);
+    auto head = tools::load_head(person_head());
     if (!head) std::abort();
-    tools::SimulationSpec spec;
-    spec.acq.frames = 50;  // the whole left-right turn, three times faster than the 150-frame protocol
-    spec.acq.seed = 3;
-    if (!tools::write_simulated_recording(*head, spec, out.person)) std::abort();
+    if (!tools::write_simulated_recording(*head, person_spec(), out.person)) std::abort();
     retime(out.person, out.person_paced, kPacedFrameHz);
     write_nobody(out.nobody, 10);
     write_nobody(out.nobody_long, 45);

@@ -15,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/temp_dir.h"
+#include "tools/head_options.h"
+#include "tools/pipeline_steps.h"
 
 namespace fm::test {
 
@@ -39,6 +41,11 @@ struct Recordings {
   fs::path root, person, nobody, nobody_long, person_paced;
 };
 const Recordings& recordings();
+
+// recordings().person's head and acquisition (50 frames, the protocol's turn), for a test that
+// needs the same person in another form (millimetres, farther away).
+tools::HeadChoice person_head();
+tools::SimulationSpec person_spec();
 
 // A datagram socket bound at a path, collecting sd_notify messages.
 class NotifyListener {

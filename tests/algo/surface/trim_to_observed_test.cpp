@@ -96,17 +96,32 @@ void expect_same_topology(const MeshTopology& a, const MeshTopology& b, std::siz
   EXPECT_EQ(a.num_components(), b.num_components());
 }
 
-TEST(TrimToObserved, HandsOverTheTrimmedMeshsTopology) {
+// The front scan's Poisson mesh (64^3) and its cell.
+struct PoissonCase {
+  TriMesh mesh;
+  double cell_m = 0.0;
+};
+
+PoissonCase front_poisson() {
   const FrontScan& s = front_scan();
   PoissonConfig cfg;
   cfg.max_resolution = 64;
   cfg.max_points = s.pts.size();
   PoissonReconstructor rec(cfg);
-  TriMesh closed;
-  auto st = rec.reconstruct(s.pts, s.nrm, {}, closed);
-  ASSERT_TRUE(st.ok()) << st.error().message;
+  PoissonCase c;
+  auto st = rec.reconstruct(s.pts, s.nrm, {}, c.mesh);
+  EXPECT_TRUE(st.ok()) << st.error().message;
+  if (st.ok()) c.cell_m = st->cell_m;
+  return c;
+}
+
+TEST(TrimToObserved, HandsOverTheTrimmedMeshsTopology) {
+  const FrontScan& s = front_scan();
+  const PoissonCase pc = front_poisson();
+  ASSERT_GT(pc.cell_m, 0.0);
+  const TriMesh& closed = pc.mesh;
   TrimParams tp;
-  tp.density_radius_m = 2.0 * st->cell_m;
+  tp.density_radius_m = 2.0 * pc.cell_m;
   auto plain = trim_to_observed(closed, s.pts, tp);
   std::optional<MeshTopology> topo;
   auto shared = trim_to_observed(closed, s.pts, tp, topo);
@@ -128,25 +143,6 @@ TEST(TrimToObserved, HandsOverTheTrimmedMeshsTopology) {
   const std::vector<Vec3> far{Vec3(10, 10, 10)};
   EXPECT_FALSE(trim_to_observed(tetrahedron, far, TrimParams{}, topo).ok());
   EXPECT_FALSE(topo.has_value());
-}
-
-// The front scan's Poisson mesh (64^3) and its cell.
-struct PoissonCase {
-  TriMesh mesh;
-  double cell_m = 0.0;
-};
-
-PoissonCase front_poisson() {
-  const FrontScan& s = front_scan();
-  PoissonConfig cfg;
-  cfg.max_resolution = 64;
-  cfg.max_points = s.pts.size();
-  PoissonReconstructor rec(cfg);
-  PoissonCase c;
-  auto st = rec.reconstruct(s.pts, s.nrm, {}, c.mesh);
-  EXPECT_TRUE(st.ok()) << st.error().message;
-  if (st.ok()) c.cell_m = st->cell_m;
-  return c;
 }
 
 // Poisson can close a second, small surface around stray samples (seen on reconstructions): an
