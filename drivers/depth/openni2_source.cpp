@@ -422,7 +422,6 @@ class OniFileSource final : public DepthSource {
   Result<std::optional<FrameMeta>> read(std::span<std::uint16_t> raw) override;
   std::uint64_t frames_dropped() const noexcept override { return skipped_; }
 
-
  private:
   explicit OniFileSource(OpenNi2Lease lease) : lease_(std::move(lease)) {}
 
@@ -431,7 +430,6 @@ class OniFileSource final : public DepthSource {
   StreamHandle stream_;
   FrameFormat format_;
   SensorInfo info_;
-  std::string uri_;
   int frames_in_file_ = 0;  // 0: unknown (a recording that was not closed properly)
   int fps_ = 30;
   bool paced_ = false;
@@ -459,9 +457,6 @@ Result<std::unique_ptr<DepthSource>> OniFileSource::open(const OpenNi2Config& cf
     return oni_fail(ErrorCode::kUnsupported, what + " is not an .oni file OpenNI2 can play (" + oni_error() + ")");
   }
   src->device_.reset(dev);
-  OniDeviceInfo di{};
-  (void)oniDeviceGetInfo(dev, &di);
-  src->uri_ = di.uri;
   // Before the stream exists: the speed, and repeat. -1 is OniFile's manual trigger: the player
   // decodes the next frame only when a reader waits for one. Repeat on, though a recording
   // ends: read() stops after the file's frame count, or when the player starts the file again.
