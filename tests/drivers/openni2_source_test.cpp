@@ -71,6 +71,16 @@ std::vector<FrameMeta> read_live(DepthSource& src, int want, std::vector<std::ui
   return got;
 }
 
+// Reads a recording to its end: the frames it gave, or -1 after a read failed (reported).
+int read_to_end(DepthSource& src, std::vector<std::uint16_t>& raw) {
+  for (int got = 0;; ++got) {
+    auto m = src.read(raw);
+    EXPECT_TRUE(m.ok()) << m.error().message;
+    if (!m.ok()) return -1;
+    if (!m->has_value()) return got;
+  }
+}
+
 void expect_one_line(const Error& e) {
   EXPECT_EQ(e.message.find('\n'), std::string::npos) << e.message;
   EXPECT_FALSE(e.message.empty());
@@ -424,14 +434,7 @@ TEST(OpenNi2Source, AnOniReadToItsEndClosesCleanlyEveryTime) {
   for (int round = 0; round < 40; ++round) {
     auto src = make_openni2_source(oni_file(file));
     ASSERT_TRUE(src.ok()) << src.error().message;
-    int got = 0;
-    for (;;) {
-      auto m = (*src)->read(raw);
-      ASSERT_TRUE(m.ok()) << m.error().message;
-      if (!m->has_value()) break;
-      ++got;
-    }
-    ASSERT_EQ(got, kFrames) << "round " << round;
+    ASSERT_EQ(read_to_end(**src, raw), kFrames) << "round " << round;
     src->reset();
   }
   fs::remove(file);
@@ -467,14 +470,7 @@ TEST(OpenNi2Source, LiveAndRecordedSourcesCoexist) {
   auto first = (*oni)->read(raw);
   ASSERT_TRUE(first.ok() && first->has_value());
   live->reset();  // one source going does not take OpenNI2 down under the other
-  int rest = 0;
-  for (;;) {
-    auto m = (*oni)->read(raw);
-    ASSERT_TRUE(m.ok()) << m.error().message;
-    if (!m->has_value()) break;
-    ++rest;
-  }
-  EXPECT_EQ(rest + 1, r.frames);
+  EXPECT_EQ(read_to_end(**oni, raw) + 1, r.frames);
 }
 
 }  // namespace
