@@ -226,9 +226,9 @@ ScanVerdict ScanSession::label_and_measure() {
   }
   if (v.reasons.empty()) {
     const auto t_measure = Clock::now();
-    // The trim's topology of mesh_ (build_surface), unless a caller changed the faces since.
+    // The trim's topology of mesh_ (build_surface; mesh_ is read-only to callers).
     std::optional<FaceMeasurer> measurer;
-    if (topo_ && topo_->face_component().size() == mesh_.num_faces()) {
+    if (topo_) {
       measurer.emplace(mesh_, std::move(*topo_));
     } else {
       measurer.emplace(mesh_);

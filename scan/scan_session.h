@@ -182,7 +182,6 @@ class ScanSession {
   // metres; levelled by gravity when start() had it, else with the sensor's tilt kept, see
   // recon::Reconstructor). Empty before.
   const TriMesh& mesh() const noexcept { return mesh_; }
-  TriMesh& mesh() noexcept { return mesh_; }
 
   // After build_surface(): the shape model fit, the trust rule (frames fused, fit, landmarks,
   // the measurements' own conditions) and the four measurements if trusted. Pre: a shape model.
