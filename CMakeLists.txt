@@ -41,8 +41,20 @@ target_compile_options(fm_warnings INTERFACE -Wall -Wextra -Wpedantic -Wconversi
                                              $<IF:$<BOOL:${FM_FUZZ}>,-Wno-error,-Werror>
                                              $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
+# Under the sanitizers, UBSan's null and alignment checks are off by default and back on for
+# the code that handles bytes from outside (fm_cold_targets below: formats, store, protocol,
+# sockets, drivers, the CLI), where a pointer can be misaligned or null. The numeric code
+# (algo/, sim/, scan/, the suites that build meshes and heads) reaches memory only through
+# std::vector and Eigen and casts no byte buffer to a type (algo/'s two reinterpret_casts: a
+# VectorXd seen as Vec3s, an address for madvise), and ASan reports a null dereference there
+# itself (SEGV). On it the two checks, put on every reference Eigen's expression templates bind,
+# made algo/recon/icp.cpp's object 1.38 MB instead of 0.30 MB, kept Eigen's small products out
+# of line (an ASan scan tracked at 173 ms a frame, 2.8 ms without sanitizers), and doubled the
+# compile (fit_shape_model.cpp 56 s -> 26 s). Measured 2026-12-24: the ASan build 1154 -> 1013 s
+# of CPU, its tests 1223 -> 824 s, every test passing.
 if(FM_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -89,6 +101,7 @@ endif()
 # algo/ (but stats), sim/ and scan/, and the suites that build meshes and heads, stay at -O2.
 # Measured 2026-12-23 (machine loaded): these 59 units 553 s of CPU instead of 859 s
 # (algo/stats/cfa_fit.cpp 34 s instead of 50 s), the whole ASan build 1462 s of CPU at -O2.
+# The same targets take UBSan's null and alignment checks back (see the top of this file).
 if(FM_SANITIZE)
   set(fm_cold_targets fm_algo_stats fm_storage fm_storage_files fm_protocol fm_daemon_lib facemorphd
       fm_drv_depth fm_drv_leds fm_tools_lib facemorph facemorphctl
@@ -97,7 +110,7 @@ if(FM_SANITIZE)
       fm_test_daemon_e2e fm_kill_campaign fm_load_campaign fm_test_depth_format fm_test_fuzz_replay)
   foreach(t IN LISTS fm_cold_targets)
     if(TARGET ${t})
-      target_compile_options(${t} PRIVATE -O1)
+      target_compile_options(${t} PRIVATE -O1 -fsanitize=alignment,null)
     endif()
   endforeach()
 endif()
