@@ -14,14 +14,15 @@ target_compile_definitions(fm_bench_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_S
 
 # The daemon's memory and latency over many scans (issue 15): a plain program, not Google Benchmark.
 if(FM_BUILD_DAEMON AND FM_BUILD_TOOLS)
-  add_executable(fm_bench_daemon bench_daemon.cpp ../daemon/daemon_harness.cpp)
-  target_link_libraries(fm_bench_daemon PRIVATE fm_tools_lib fm_drv_depth nlohmann_json::nlohmann_json fm_warnings)
+  # The tests' daemon harness, compiled once for both (benchmarks are built on the host only,
+  # where the harness has no emulator).
+  add_executable(fm_bench_daemon bench_daemon.cpp)
+  target_link_libraries(fm_bench_daemon PRIVATE fm_test_daemon_harness fm_tools_lib fm_drv_depth
+                        nlohmann_json::nlohmann_json fm_warnings)
   target_compile_definitions(fm_bench_daemon PRIVATE
-    FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR=""
     FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
     FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
   target_include_directories(fm_bench_daemon PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  add_dependencies(fm_bench_daemon facemorphd)
 endif()
 
 # Instructions per stage of a whole scan under callgrind (issue 19; tools/bench/instructions.sh).
