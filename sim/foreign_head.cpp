@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "algo/core/assert.h"
@@ -65,6 +66,15 @@ struct Chain {
   std::vector<double> r;
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();  // bounding box including the radius
 
+  // Each cone from p[i] to p[i + 1]: what its distance needs, and a ball around it (centre
+  // `mid`, radius `reach` = half its length plus its larger radius) that bounds the distance
+  // from below: |x - mid| - reach <= the cone's distance at x.
+  struct Segment {
+    Vec3 a, ab, mid;
+    double ab2, ra, dr, reach;
+  };
+  std::vector<Segment> segments;
+
   void finish() {
     lo = Vec3::Constant(1e9);
     hi = Vec3::Constant(-1e9);
@@ -72,17 +82,40 @@ struct Chain {
       lo = lo.cwiseMin(p[i] - Vec3::Constant(r[i]));
       hi = hi.cwiseMax(p[i] + Vec3::Constant(r[i]));
     }
+    segments.clear();
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      const Vec3 ab = p[i + 1] - p[i];
+      segments.push_back({p[i], ab, p[i] + 0.5 * ab, ab.squaredNorm(), r[i], r[i + 1] - r[i],
+                          0.5 * ab.norm() + std::max(r[i], r[i + 1])});
+    }
   }
   double operator()(const Vec3& x) const {
     // Far from the box the distance to the box is a lower bound, good enough there.
     const Vec3 out = (lo - x).cwiseMax(x - hi).cwiseMax(Vec3::Zero());
     const double box = out.norm();
     if (box > 0.03) return box;
-    double d = 1e9;
-    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
-      const Vec3 ab = p[i + 1] - p[i];
-      const double t = std::clamp((x - p[i]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-      d = std::min(d, (x - p[i] - t * ab).norm() - (r[i] + t * (r[i + 1] - r[i])));
+    // The least of the cones' distances. A cone whose ball says it cannot come within 1e-9 m of
+    // the least so far is skipped: the minimum, and so the field, keeps its every bit. The cone
+    // nearest by its ball is taken first, so that most of the others are skipped.
+    std::size_t first = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < segments.size(); ++i) {
+      const double q = (x - segments[i].mid).squaredNorm();
+      if (q < best) {
+        best = q;
+        first = i;
+      }
+    }
+    auto cone = [&x](const Segment& s) {
+      const double t = std::clamp((x - s.a).dot(s.ab) / s.ab2, 0.0, 1.0);
+      return (x - s.a - t * s.ab).norm() - (s.ra + t * s.dr);
+    };
+    double d = segments.empty() ? 1e9 : std::min(1e9, cone(segments[first]));
+    for (std::size_t i = 0; i < segments.size(); ++i) {
+      const Segment& s = segments[i];
+      const double bound = d + s.reach + 1e-9;
+      if (i == first || bound < 0.0 || (x - s.mid).squaredNorm() > bound * bound) continue;
+      d = std::min(d, cone(s));
     }
     return d;
   }
