@@ -17,14 +17,17 @@ option(FM_BUILD_DAEMON "Build facemorphd" ON)
 # libFuzzer targets (tests/fuzz) in place of the test suites; clang only (`make fuzz`: CC=clang
 # CXX=clang++, build/fuzz, with FM_BUILD_TESTS, FM_BUILD_TOOLS and FM_BUILD_BENCHMARKS off).
 option(FM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
-option(FM_UNITY_BUILD "Compile the CLI, the daemon's library and the test suites as unity builds" ON)
+option(FM_UNITY_BUILD "Compile the CLI, the daemon's library, the algorithm libraries and the test suites as unity builds" ON)
 
 # Unity builds where the translation units share heavy headers and instantiate the same
 # templates (nlohmann::json, CLI11, GoogleTest, Eigen): compiled once per batch instead of once
 # per file. Measured on fm_tools_lib's 18 files: 52 s of CPU as one unit against about 270 s as
-# 18 (issue 19, section 3). The algorithm libraries stay one object per file: their units are
-# dominated by their own code, and a change to one recompiles only it. A file's helpers live in
-# an anonymous namespace inside a namespace of its own, so that batches do not collide.
+# 18 (issue 19, section 3). The algorithm libraries of more than one file too (features, mesh,
+# pose, recon, ssm, surface): each unit parses Eigen and the standard headers again, about 1.2 s
+# at -O2; their 33 files took 118 s of CPU one by one and 78 s in batches (2026-12-24, host
+# build). algo/stats, sim/, storage/ and drivers/ stay one object per file (their files' helpers
+# share names). A file's helpers live in an anonymous namespace inside a namespace of its own,
+# so that batches do not collide. -DFM_UNITY_BUILD=OFF while editing: one object per file.
 function(fm_unity target)
   if(FM_UNITY_BUILD)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)

@@ -5,3 +5,4 @@ add_library(fm_algo_mesh
   closest_point.cpp
   geodesic_distance.cpp)
 target_link_libraries(fm_algo_mesh PUBLIC fm_algo_core PRIVATE fm_warnings)
+fm_unity(fm_algo_mesh)

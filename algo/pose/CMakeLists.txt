@@ -9,3 +9,4 @@ add_library(fm_algo_pose
   face_segmenter.cpp
   head_tracker.cpp)
 target_link_libraries(fm_algo_pose PUBLIC fm_algo_recon fm_algo_core PRIVATE fm_warnings)
+fm_unity(fm_algo_pose)

@@ -9,3 +9,4 @@ add_library(fm_algo_recon
   surface_points.cpp
   reconstructor.cpp)
 target_link_libraries(fm_algo_recon PUBLIC fm_algo_core PRIVATE fm_warnings)
+fm_unity(fm_algo_recon)

@@ -7,3 +7,4 @@ add_library(fm_algo_ssm
   fit_trust.cpp
   nonrigid_icp.cpp)
 target_link_libraries(fm_algo_ssm PUBLIC fm_algo_mesh PRIVATE fm_algo_surface fm_warnings)
+fm_unity(fm_algo_ssm)

@@ -9,3 +9,4 @@ add_library(fm_algo_surface
   triangle_grid.cpp
   compare_surfaces.cpp)
 target_link_libraries(fm_algo_surface PUBLIC fm_algo_mesh PRIVATE fm_warnings)
+fm_unity(fm_algo_surface)
