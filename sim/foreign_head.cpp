@@ -96,7 +96,7 @@ struct Chain {
     if (box > 0.03) return box;
     // The least of the cones' distances. A cone whose ball says it cannot come within 1e-9 m of
     // the least so far is skipped: the minimum, and so the field, keeps its every bit. The cone
-    // nearest by its ball is taken first, so that most of the others are skipped.
+    // whose ball's centre is nearest is taken first, so that most of the others are skipped.
     std::size_t first = 0;
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < segments.size(); ++i) {
