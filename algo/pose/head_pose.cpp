@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "algo/core/outer_product.h"
 #include "algo/pose/pose_angles.h"
 
 namespace fm::pose {
@@ -118,11 +119,7 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
         const Vec3f nm = s * (T.linear().transpose() * a.nq);  // d r / d b_m = nq . R s mode_m
         for (int m = 0; m < modes; ++m) J(7 + m) = static_cast<double>(nm.dot(modes_[static_cast<std::size_t>(m) * np + i]));
       }
-      // A += J J^T on the lower triangle, element by element as Eigen's rankUpdate adds
-      // J(i) J(j) to A(j, i), j >= i: the same bits, without its out-of-line loop per point.
-      for (int col = 0; col < kN; ++col) {
-        for (int row = col; row < kN; ++row) A(row, col) += J(col) * J(row);
-      }
+      add_outer_lower(A, J);
       b -= J * static_cast<double>(r);
       ++n;
     }

@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 
 #include "algo/core/assert.h"
+#include "algo/core/outer_product.h"
 #include "algo/recon/icp_kernel.h"
 
 namespace fm::recon {
@@ -42,11 +43,7 @@ IcpPartial accumulate(const IcpParams& p, const ModelPyramid& model, const Frame
       const Vec3f nw = T_world_cam.linear() * fm_map.normals[i];
       if (!point_to_plane_row(pw, nw, mm.vertices[j], mm.normals[j], p.max_dist_m, min_cos, J, r)) continue;
       const Eigen::Matrix<double, 6, 1> Jd = J.cast<double>();
-      // A += J J^T on the upper triangle, element by element as Eigen's rankUpdate adds
-      // J(i) J(j) to A(j, i): the same bits, without its out-of-line loop per pixel.
-      for (int c = 0; c < 6; ++c) {
-        for (int k = 0; k <= c; ++k) row.A(k, c) += Jd(c) * Jd(k);
-      }
+      add_outer_lower(row.A, Jd);
       row.b -= Jd * static_cast<double>(r);
       row.sse += static_cast<double>(r) * static_cast<double>(r);
       ++row.count;
@@ -60,7 +57,7 @@ IcpPartial accumulate(const IcpParams& p, const ModelPyramid& model, const Frame
     sum.sse += row.sse;
     sum.count += row.count;
   }
-  sum.A.triangularView<Eigen::StrictlyLower>() = sum.A.transpose();
+  sum.A.triangularView<Eigen::StrictlyUpper>() = sum.A.transpose();
   return sum;
 }
 
