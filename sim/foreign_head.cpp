@@ -157,6 +157,11 @@ struct Eye {
   Vec3 c;            // eyeball centre
   double side;       // +1 the subject's left eye, -1 the right
   Vec3 cavity_c, cavity_r;  // the socket
+  // Where the skin in front of the eye lies farther out than the socket reaches (a deep-set eye
+  // in a full face), the socket goes on forward through it as a tunnel of the opening's size,
+  // tunnel_m long (0: none; open_sockets).
+  double tunnel_m = 0.0;
+  Vec3 tunnel_r = Vec3::Zero();
   double width, opening, tilt, medial_shift;
   bool fold;
 };
@@ -406,10 +411,16 @@ struct ForeignField {
 
   double eyes(const Vec3& p, double f) const {
     for (const Eye& e : a.eyes) {
-      if ((p - e.c).squaredNorm() > 0.03 * 0.03) continue;
+      const double reach = 0.03 + e.tunnel_m;
+      if ((p - e.c).squaredNorm() > reach * reach) continue;
       // The socket: a shallow recess between brow, cheek and nose; the lids hug the eyeball
-      // (a shell 1.2 mm out) except in the eye opening, where the eyeball itself shows.
-      const double cavity = sd_ellipsoid(p, e.cavity_c, e.cavity_r);
+      // (a shell 1.2 mm out) except in the eye opening, where the eyeball itself shows. The
+      // tunnel (if any): the socket swept forward through the skin that would cover the eye.
+      double cavity = sd_ellipsoid(p, e.cavity_c, e.cavity_r);
+      if (e.tunnel_m > 0.0) {
+        const double dz = std::clamp(p.z() - e.cavity_c.z(), 0.0, e.tunnel_m);
+        cavity = std::min(cavity, sd_ellipsoid(p - Vec3(0.0, 0.0, dz), e.cavity_c, e.tunnel_r));
+      }
       const double ap = aperture(e, p);
       f = smax(f, -cavity, 0.003);
       const double lids = smax((p - e.c).norm() - (kEyeballR + kLidThickness), -ap, 0.0012);
@@ -459,19 +470,43 @@ double exit_along_z(const ForeignField& f, const Vec3& from) {
   return from.z() + 0.5 * (lo + hi);
 }
 
-// The front-most skin point on the line through (x, y) parallel to z (walking in from z = 0.2).
-double front_z(const ForeignField& f, double x, double y) {
+// The front-most point of the surface field(p) = 0 on the line through (x, y) parallel to z
+// (walking in from z = 0.2), or -1 if the line misses it.
+template <class Field>
+double front_along_z(const Field& field, double x, double y) {
   double z = 0.2;
-  while (f(Vec3(x, y, z)) > 0.0) {
+  while (field(Vec3(x, y, z)) > 0.0) {
     z -= 0.0005;
     if (z < -0.2) return -1.0;
   }
-  double lo = z, hi = z + 0.0005;  // f(lo) <= 0 < f(hi)
+  double lo = z, hi = z + 0.0005;  // field(lo) <= 0 < field(hi)
   for (int it = 0; it < 50; ++it) {
     const double m = 0.5 * (lo + hi);
-    (f(Vec3(x, y, m)) <= 0.0 ? lo : hi) = m;
+    (field(Vec3(x, y, m)) <= 0.0 ? lo : hi) = m;
   }
   return 0.5 * (lo + hi);
+}
+
+// The front-most skin point on the line through (x, y) parallel to z.
+double front_z(const ForeignField& f, double x, double y) { return front_along_z(f, x, y); }
+
+// An open eye shows its eyeball in the eye opening, however deep-set the eye or full the face
+// (the landmark's definition: the surface point in front of the eyeball's centre is the
+// eyeball's). The socket reaches cavity_c.z + cavity_r.z; where the skin across the middle of
+// the opening (+-7 mm along the eye line) lies in front of that less kMargin, the eye would sit
+// under the skin, seen through a pit if at all: the socket then goes on forward as a tunnel
+// (the opening's width + 2 mm, its height + 8 mm) to kMargin in front of that skin.
+void open_sockets(ForeignField& f) {
+  constexpr double kMargin = 0.002;
+  const auto body = [&f](const Vec3& p) { return f.body(p); };  // no eyes, no warp
+  for (Eye& e : f.a.eyes) {
+    double skin = -1.0;
+    for (double u : {-0.007, -0.0035, 0.0, 0.0035, 0.007}) skin = std::max(skin, front_along_z(body, e.c.x() + e.side * u, e.c.y()));
+    const double reach = e.cavity_c.z() + e.cavity_r.z();
+    if (skin + kMargin <= reach) continue;
+    e.tunnel_m = skin + kMargin - reach;
+    e.tunnel_r = Vec3(0.5 * e.width + 0.002, 0.5 * e.opening + 0.004, e.cavity_r.z());
+  }
 }
 
 Vec3 nose_tip(const ForeignField& f, const Vec3& guess) {
@@ -687,7 +722,11 @@ ForeignHead generate_foreign_head(const ForeignHeadParams& p) {
   }
   SimRandom r(mix_seed(p.seed, 0x5e11));
   out.cell_m = p.cell_m > 0.0 ? p.cell_m : r.uniform(0.0018, 0.003);
-  const ForeignField f{make_anatomy(out.identity, p.fat, p.seed, p.warp)};
+  const ForeignField f = [&] {
+    ForeignField g{make_anatomy(out.identity, p.fat, p.seed, p.warp)};
+    open_sockets(g);
+    return g;
+  }();
   const double scale = out.identity.stature * p.size;
   const Anatomy& a = f.a;
   const double y_cut = a.y_cut;

@@ -99,6 +99,38 @@ TEST(ForeignHead, LandmarksFollowTheirDefinitions) {
   }
 }
 
+// The front-most point of the mesh on the line through (x, y) parallel to z (-1: none).
+double front_z(const TriMesh& m, double x, double y) {
+  double best = -1.0;
+  for (const Face& t : m.faces) {
+    const Vec3 &a = m.vertices[ix(t[0])], &b = m.vertices[ix(t[1])], &c = m.vertices[ix(t[2])];
+    const double d = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+    if (std::abs(d) < 1e-18) continue;
+    const double u = ((x - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (y - a.y())) / d;
+    const double v = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / d;
+    if (u < 0.0 || v < 0.0 || u + v > 1.0) continue;
+    best = std::max(best, a.z() + u * (b.z() - a.z()) + v * (c.z() - a.z()));
+  }
+  return best;
+}
+
+// Open eyes are seen: the eye landmark (the surface in front of the eyeball's centre) is the
+// front-most skin on its line of sight along z, for deep-set eyes in full faces too. (Before the
+// sockets were opened, 22 of the landmark study's 37 foreign heads had their eyeballs under
+// 6-14 mm of skin, the landmark on the wall of a void inside the head.) Seeds 11, 23 and 32
+// draw deep-set eyes, 5 average ones with a fold; fat 1 is the fullest face. Bound: the
+// chord sag of the 4 mm lattice on the cornea, e^2 / (8 R) with e up to 6 mm, R 7.8 mm: 0.6 mm.
+TEST(ForeignHead, OpenEyesAreSeenFromTheFrontHoweverDeepSet) {
+  for (const auto& [seed, male] : {std::pair{11u, false}, std::pair{23u, false}, std::pair{32u, true}, std::pair{5u, false}}) {
+    ForeignHeadParams p = coarse(seed, male);
+    p.fat = 1.0;
+    const ForeignHead h = generate_foreign_head(p);
+    for (const Vec3* eye : {&h.landmarks.left_eye, &h.landmarks.right_eye}) {
+      EXPECT_NEAR(front_z(h.mesh, eye->x(), eye->y()), eye->z(), 6e-4) << "seed " << seed;
+    }
+  }
+}
+
 TEST(ForeignHead, IdentitiesReachBeyondOurGenerator) {
   std::set<int> noses, chins, eyes;
   double ipd_min = 1.0, ipd_max = 0.0;
