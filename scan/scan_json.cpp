@@ -68,6 +68,7 @@ nlohmann::ordered_json fit_to_json(const ssm::ShapeFit& fit) {
   for (std::size_t k = 0; k < 4; ++k) geo[kLandmarkNames[k]] = fit.on_geometry[k];
   j["on_geometry"] = geo;  // found on the scan's own geometry, not only projected from the model
   j["eye_dome_mm"] = {{"left_eye", fit.eye_dome_m[0] * 1e3}, {"right_eye", fit.eye_dome_m[1] * 1e3}};
+  j["eye_bridge_mm"] = fit.eye_bridge_m * 1e3;
   nlohmann::ordered_json refine;
   for (std::size_t k = 0; k < 4; ++k) refine[kLandmarkNames[k]] = fit.refinement_m[k] * 1e3;
   j["refinement_mm"] = refine;  // how far the scan's geometry moved each landmark from the registered model's

@@ -208,7 +208,11 @@ class Fitter final : public TargetSurface {
     const Vec3 w = d.head<3>();
     const double angle = w.norm();
     const Eigen::Matrix3d dR = angle > 0.0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
-    const double ds = 1.0 + std::clamp(d[6], -0.2, 0.2);
+    double ds = 1.0 + std::clamp(d[6], -0.2, 0.2);
+    // The scale stays an adult head's (a start off the face -- on a chest, on the cut below the
+    // shoulders -- otherwise shrinks the model onto a patch it fits everywhere).
+    if (T_.scale * ds < p_.min_scale) ds = p_.min_scale / T_.scale;
+    if (T_.scale * ds > p_.max_scale) ds = p_.max_scale / T_.scale;
     T_.R = dR * T_.R;
     T_.scale *= ds;
     T_.t = ds * (dR * (T_.t - centre)) + centre + d.segment<3>(3);
@@ -355,6 +359,10 @@ class Fitter final : public TargetSurface {
     // A step up by more than this is the edge of a lid over a deep-set eye (or of a glasses
     // frame), not the dome's own surface: it is neither a higher neighbour nor a fall.
     const double kWall = 0.0015;
+    // A ray that falls by more than this leaves the surface it started on (a glasses frame's
+    // rim, 2 mm thick, 10-15 mm in front of the face; a lid's edge above a deep socket): an
+    // eyeball's or cornea's dome falls by 0.6-1.1 mm there, 2 mm at the most with the tilt.
+    const double kSteep = 0.003;
     const std::array<std::array<int, 2>, 8> rays{{{d, 0}, {dd, dd}, {0, d}, {-dd, dd}, {-d, 0}, {-dd, -dd}, {0, -d}, {dd, -dd}}};
     std::vector<EyeCandidate> out;
     for (int j = half - search; j <= half + search; ++j) {
@@ -364,31 +372,38 @@ class Fitter final : public TargetSurface {
         if (hc <= kNone) continue;
         // An eye lies beside the nose, not on its flank.
         if (std::abs((centre - nose).dot(x) + (i - half) * cell) < p_.eye_min_lateral_m) continue;
-        // Eight rays of eye_dome_scale_m: each must fall by eye_min_dome_m at its end or meet a
-        // wall first (a lid's edge); at least three must fall; the score is the least fall.
-        double fall = 1e300;
-        int falls = 0;
-        for (const auto& [di, dj] : rays) {
+        // Eight rays of eye_dome_scale_m, in four opposite pairs: each pair's mean fall -- the
+        // dome's curvature, whatever the tilt of the fitted frame against the face (a tilt adds
+        // to one ray what it takes from the other: 15 deg moves a 4 mm ray's end by 1.1 mm,
+        // more than a cornea's fall) -- must be at least eye_min_dome_m; a ray that meets a wall
+        // first (a lid's edge) leaves its pair to the other ray alone; at least three rays must
+        // fall; the score is the least pair's fall.
+        std::array<double, 8> ray{};
+        for (std::size_t r = 0; r < rays.size(); ++r) {
+          const auto [di, dj] = rays[r];
           // A cell the scan does not cover (a small hole, a gap of the raster) is stepped over;
-          // the ray's fall is taken at its last covered cell in the outer half.
-          double ray = -1.0;
+          // the ray's fall is taken at its last covered cell in the outer half (none: -inf).
+          ray[r] = -1e300;
           for (int k = 1; k <= d; ++k) {
             const double v = at(i + (di * k + (di * k > 0 ? d / 2 : -d / 2)) / d, j + (dj * k + (dj * k > 0 ? d / 2 : -d / 2)) / d);
             if (v <= kNone) continue;
             if (v > hc + kWall) {
-              ray = 1e300;  // a wall
+              ray[r] = 1e300;  // a wall
               break;
             }
-            if (2 * k >= d) ray = hc - v;
+            if (2 * k >= d) ray[r] = hc - v;
           }
-          if (ray < p_.eye_min_dome_m) {
-            fall = -1.0;
-            break;
-          }
-          if (ray < 1e300) {
-            fall = std::min(fall, ray);
-            ++falls;
-          }
+        }
+        double fall = 1e300;
+        int falls = 0;
+        for (std::size_t r = 0; r < 4 && fall >= 0.0; ++r) {
+          const double a = ray[r], b = ray[r + 4];
+          const bool wall_a = a >= 1e300, wall_b = b >= 1e300;
+          if (wall_a && wall_b) continue;
+          const double pair = wall_a ? b : wall_b ? a : 0.5 * (a + b);
+          falls += (wall_a ? 0 : 1) + (wall_b ? 0 : 1);
+          const bool steep = (!wall_a && a > kSteep) || (!wall_b && b > kSteep);
+          fall = pair < p_.eye_min_dome_m || steep ? -1.0 : std::min(fall, pair);
         }
         if (falls < 3) fall = -1.0;
         bool top = true;
@@ -405,6 +420,32 @@ class Fitter final : public TargetSurface {
       }
     }
     return out;
+  }
+
+  // How far the front-most scan surface on the line through p along z lies in front of p
+  // (x, y, z: the face frame); -1e300 if the line misses the scan.
+  double front_depth(const Vec3& p, const Vec3& x, const Vec3& y, const Vec3& z) const {
+    double best = -1e300;
+    for (const Face& t : target_.faces) {
+      std::array<double, 3> u{}, v{}, w{};
+      for (std::size_t c = 0; c < 3; ++c) {
+        const Vec3 d = target_.vertices[ix(t[c])] - p;
+        u[c] = d.dot(x);
+        v[c] = d.dot(y);
+        w[c] = d.dot(z);
+      }
+      if (std::min({u[0], u[1], u[2]}) > 0.0 || std::max({u[0], u[1], u[2]}) < 0.0 || std::min({v[0], v[1], v[2]}) > 0.0 ||
+          std::max({v[0], v[1], v[2]}) < 0.0) {
+        continue;
+      }
+      const double area = (u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0]);
+      if (std::abs(area) < 1e-18) continue;
+      const double b1 = ((0.0 - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (0.0 - v[0])) / area;
+      const double b2 = ((u[1] - u[0]) * (0.0 - v[0]) - (0.0 - u[0]) * (v[1] - v[0])) / area;
+      if (b1 < 0.0 || b2 < 0.0 || b1 + b2 > 1.0) continue;
+      best = std::max(best, (1.0 - b1 - b2) * w[0] + b1 * w[1] + b2 * w[2]);
+    }
+    return best;
   }
 
   // The eyes as a pair (FitParams::refine_eyes): of the two sides' domes, the pair with the
@@ -448,7 +489,8 @@ class Fitter final : public TargetSurface {
   // maximum of h (over +-2 mm) from which the profile falls by 8 mm -- under the chin, into the
   // neck -- without rising again on the way (below a lip it rises to the chin, however deep the
   // mentolabial groove): the most anterior point of the chin below the lips, as the landmark is
-  // defined. Returns false (out unchanged) if there is none.
+  // defined; or, the chin's underside unseen, the lowest maximum just above the profile's end
+  // that stands out of its groove (see kEnd). Returns false (out unchanged) if there is none.
   bool chin_on_profile(const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z, Vec3& out) const {
     constexpr double kBin = 0.0005, kTop = -0.030, kBottom = -0.13;
     constexpr int kBins = static_cast<int>((kTop - kBottom) / kBin);
@@ -489,12 +531,21 @@ class Fitter final : public TargetSurface {
     }
     constexpr int kPeak = 4;  // +-2 mm
     constexpr double kFall = 0.008, kRise = 0.0005;
+    // The chin's underside unseen (a sensor at face height, a full face): a maximum at most
+    // kEnd above the profile's end that stands kGroove out of the groove above it is the chin.
+    // A maximum below which the profile, past a groove (kBack + kGroove deep), comes forward
+    // again to within kBack of it is not: that is the chin below a lip, found or not.
+    constexpr double kEnd = 0.006, kGroove = 0.003, kBack = 0.004;
+    int last = -1;  // the profile's lowest covered bin
+    for (int b = 0; b < kBins; ++b) {
+      if (sm[ix(b)] > kNone) last = b;
+    }
     for (int b = kBins - kPeak - 1; b >= kPeak; --b) {  // from the bottom up: the lowest qualifying maximum
       if (sm[ix(b)] <= kNone) continue;
       bool peak = true;
       for (int k = -kPeak; k <= kPeak && peak; ++k) peak = sm[ix(b + k)] <= kNone || sm[ix(b + k)] <= sm[ix(b)];
       if (!peak) continue;
-      bool chin = false;
+      bool chin = false, rose = false;
       double lowest = sm[ix(b)];
       for (int k = b + 1; k < kBins; ++k) {
         if (sm[ix(k)] <= kNone) continue;
@@ -503,7 +554,23 @@ class Fitter final : public TargetSurface {
           break;
         }
         lowest = std::min(lowest, sm[ix(k)]);
-        if (sm[ix(k)] > lowest + kRise) break;  // the profile rises again: a feature below (a lip above the chin)
+        if (sm[ix(k)] > lowest + kRise) {  // the profile rises again: a feature below (a lip above the chin)
+          rose = true;
+          break;
+        }
+      }
+      if (!chin && !rose && (last - b) * kBin <= kEnd) {
+        double groove = sm[ix(b)];
+        for (int k = b - 1; k >= 0 && sm[ix(k)] <= sm[ix(b)]; --k) {
+          if (sm[ix(k)] > kNone) groove = std::min(groove, sm[ix(k)]);
+        }
+        chin = sm[ix(b)] - groove >= kGroove;
+      }
+      bool fallen = false;  // below sm[b] - kBack - kGroove: past a groove
+      for (int k = b + 1; k < kBins && chin; ++k) {
+        if (sm[ix(k)] <= kNone) continue;
+        fallen = fallen || sm[ix(k)] < sm[ix(b)] - kBack - kGroove;
+        chin = !fallen || sm[ix(k)] < sm[ix(b)] - kBack;
       }
       if (!chin) continue;
       // The surface point of the peak bin's profile point.
@@ -520,13 +587,20 @@ class Fitter final : public TargetSurface {
     return static_cast<std::size_t>(std::count_if(pairs_.begin(), pairs_.end(), [d](const Pair& q) { return q.distance < d; }));
   }
 
-  Status initial_pose() {
+  struct Start {
+    Similarity T;
+    std::size_t count = 0;
+    double rms = 0.0;
+    Vec3 nose = Vec3::Zero();  // the model's nose tip there
+  };
+
+  // The initial poses (FitParams::initial_pitch_deg x initial_yaw_deg, refined pose only), best
+  // first (most pairs within 3 mm, then the lower rms); of those whose model noses lie within
+  // start_separation_m of a better one's, only the better (the same start).
+  Result<std::vector<Start>> initial_poses() {
     const auto pts = subset(p_.initial_points);
     const Vec3 nose = m_.point(m_.num_surface_points + 2, b_);
-    std::size_t best_count = 0;
-    double best_rms = 0.0;
-    bool found = false;
-    Similarity best;
+    std::vector<Start> all;
     const double deg = std::numbers::pi / 180.0;
     for (double pitch : p_.initial_pitch_deg) {
       for (double yaw : p_.initial_yaw_deg) {
@@ -547,19 +621,17 @@ class Fitter final : public TargetSurface {
         }
         if (!ok) continue;
         match(pts, p_.initial_max_distance_m, false);
-        const std::size_t c = count_within(0.003);
-        const double r = rms();
-        if (!found || c > best_count || (c == best_count && r < best_rms)) {
-          found = true;
-          best_count = c;
-          best_rms = r;
-          best = T_;
-        }
+        all.push_back({T_, count_within(0.003), rms(), T_.apply(nose)});
       }
     }
-    if (!found) return make_error(ErrorCode::kNumerical, "shape model fit: no initial pose puts the model near the mesh");
-    T_ = best;
-    return {};
+    if (all.empty()) return make_error(ErrorCode::kNumerical, "shape model fit: no initial pose puts the model near the mesh");
+    std::stable_sort(all.begin(), all.end(), [](const Start& a, const Start& c) { return a.count > c.count || (a.count == c.count && a.rms < c.rms); });
+    std::vector<Start> out;
+    for (const Start& c : all) {
+      const bool apart = std::all_of(out.begin(), out.end(), [&](const Start& o) { return (o.nose - c.nose).norm() > p_.start_separation_m; });
+      if (apart) out.push_back(c);
+    }
+    return out;
   }
 
   Status iterate(const std::vector<FitLevel>& levels, double& max_d) {
@@ -580,8 +652,8 @@ class Fitter final : public TargetSurface {
     return {};
   }
 
-  Status run() {
-    if (auto s = initial_pose(); !s) return s;
+  // The levels, then the anchors, from the current pose.
+  Status fit_from_here() {
     double max_d = std::clamp(3.0 * 0.003, p_.min_max_distance_m, p_.initial_max_distance_m);
     if (auto s = iterate(p_.levels, max_d); !s) return s;
     if (p_.anchor_nose_and_chin && p_.refine_nose_and_chin) {
@@ -594,9 +666,51 @@ class Fitter final : public TargetSurface {
       nose_extremum(nose, p_.nose_search_radius_m, z, nose);
       anchors_.push_back({P + 2, nose});
       if (chin_on_profile(nose, x, y, z, chin)) anchors_.push_back({P + 3, chin});
-      if (auto s = iterate(p_.anchor_levels, max_d); !s) return s;
+      const Status s = iterate(p_.anchor_levels, max_d);
       anchors_.clear();
+      if (!s) return s;
     }
+    return {};
+  }
+
+  // The share of all model points with a non-boundary pair within inlier_distance_m.
+  double inlier_share_now() {
+    const auto all = subset(0);
+    match(all, p_.inlier_distance_m, false);
+    return static_cast<double>(pairs_.size()) / static_cast<double>(all.size());
+  }
+
+  // Each of the first `starts` initial poses fitted through the levels; the fit with the largest
+  // inlier share wins (a face whose chin is as prominent as its nose draws a start with the
+  // model's nose on the chin, which finds as many close pairs at first and ends with a third
+  // of the model off the scan: inlier shares 0.31-0.71 on the foreign scans where it won).
+  Status run() {
+    auto starts = initial_poses();
+    if (!starts) return std::move(starts).error();
+    const std::size_t n = std::min(starts->size(), static_cast<std::size_t>(std::max(1, p_.starts)));
+    Status last{};
+    bool any = false;
+    double best_share = -1.0;
+    Similarity best_T;
+    Eigen::VectorXd best_b;
+    for (std::size_t k = 0; k < n; ++k) {
+      T_ = (*starts)[k].T;
+      b_.setZero();
+      if (Status s = fit_from_here(); !s) {
+        last = std::move(s);
+        continue;
+      }
+      const double share = inlier_share_now();
+      if (!any || share > best_share) {
+        any = true;
+        best_share = share;
+        best_T = T_;
+        best_b = b_;
+      }
+    }
+    if (!any) return last;
+    T_ = best_T;
+    b_ = best_b;
     return {};
   }
 
@@ -673,14 +787,19 @@ class Fitter final : public TargetSurface {
         on_target[0] = eyes[0];
         on_target[1] = eyes[1];
         out.on_geometry[0] = out.on_geometry[1] = true;
+        out.eye_bridge_m = std::max(0.0, front_depth(0.5 * (eyes[0] + eyes[1]), x, y, z));
       }
     }
     if (p_.refine_nose_and_chin) {
-      // The profile's plane: through the nose tip, normal to the model's x. (Tried on the 16
-      // true foreign heads: normal to the eyes' line, or through the point between the eyes,
-      // moved the chin by 2-9 mm on asymmetric faces and hooked noses off the midline.)
+      // The profile's plane: normal to the model's x, through the point between the eyes if
+      // both were found on their domes (the head's mid-sagittal plane; a nose, and a chin, can
+      // lie millimetres off it: foreign scan 4's chin 5.0 -> 2.6 mm), else through the nose tip.
+      // (With the eyes only projected from the model, the point between them moved the chin by
+      // 2-9 mm on the 16 true foreign heads of stop 26.)
       const Vec3 xs = x, ys = y;
-      out.on_geometry[3] = chin_on_profile(on_target[2], xs, ys, z, on_target[3]);
+      Vec3 origin = on_target[2];
+      if (out.on_geometry[0] && out.on_geometry[1]) origin += xs * xs.dot(0.5 * (on_target[0] + on_target[1]) - on_target[2]);
+      out.on_geometry[3] = chin_on_profile(origin, xs, ys, z, on_target[3]);
       if (!out.on_geometry[3]) {
         const Vec3 mid = 0.5 * (start[0] + start[1]);
         refine(start[3], p_.chin_search_radius_m, z, &xs, mid, on_target[3]);
@@ -722,7 +841,8 @@ Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target,
   if (target.faces.empty()) return make_error(ErrorCode::kInvalidArgument, "shape model fit: the mesh has no faces");
   if (params.levels.empty() || params.initial_pitch_deg.empty() || params.initial_yaw_deg.empty() ||
       !(params.trim_keep > 0.0 && params.trim_keep <= 1.0) || !(params.noise_sigma_m > 0.0) ||
-      !(params.min_max_distance_m > 0.0) || params.initial_max_distance_m < params.min_max_distance_m) {
+      !(params.min_max_distance_m > 0.0) || params.initial_max_distance_m < params.min_max_distance_m ||
+      !(params.min_scale > 0.0 && params.min_scale <= 1.0 && params.max_scale >= 1.0) || params.starts < 1) {
     return make_error(ErrorCode::kInvalidArgument, "shape model fit: bad parameters");
   }
   Fitter f(model, target, params);

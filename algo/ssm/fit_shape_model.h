@@ -11,8 +11,9 @@
 // (W'MW + sigma^2 Lambda^-1) b = W'M e, with b_k clamped to +-max_b_sd sd. Coarse to fine: few
 // points and modes first, then more (FitLevel). The initial pose: s = 1, a small grid of pitch
 // and yaw angles, each placing the model's nose tip on the scan's most anterior point in that
-// direction (or some centimetres above it), refined by a few pose-only iterations; the
-// candidate with the most close pairs wins.
+// direction, refined by a few pose-only iterations and ranked by their close pairs; the best
+// few that put the model's nose in different places are each fitted through the levels, and
+// the fit with the largest inlier share wins (FitParams::starts).
 #pragma once
 
 #include <array>
@@ -37,6 +38,13 @@ struct FitParams {
   std::vector<FitLevel> levels{{400, 0, 5}, {800, 6, 6}, {1600, 15, 5}, {0, 1000, 3}};
   std::vector<double> initial_pitch_deg{-20.0, -10.0, 0.0, 10.0, 20.0};
   std::vector<double> initial_yaw_deg{0.0};
+  // Of the initial poses, best first, the first `starts` whose model noses lie more than
+  // start_separation_m apart are each fitted through the levels; the largest inlier share wins.
+  std::int32_t starts = 3;
+  double start_separation_m = 0.02;
+  // The similarity's scale is kept within these (the model's mean head is 1): adult heads span
+  // about +-10 % (4 % sd) about their mean, the foreign family's statures x sizes 0.72-1.44.
+  double min_scale = 0.7, max_scale = 1.45;
   std::int32_t initial_points = 200;
   std::int32_t initial_iterations = 5;
   double initial_max_distance_m = 0.02;   // pairs beyond this are rejected at the start
@@ -52,9 +60,10 @@ struct FitParams {
   // the model's guess): the nose tip is the most anterior scan point (along the fitted model's
   // +z) within nose_search_radius_m of the fitted nose tip -- the global maximum there, refined
   // below the vertex spacing --; the chin (pogonion) the lowest maximum of the mid-sagittal
-  // profile (the plane through the nose tip, normal = the model's +x, +-midline_halfwidth_m)
-  // from which the profile falls into the neck, i.e. the most anterior point of the chin below
-  // the lips; if the profile has none, the most anterior scan point on that plane within
+  // profile (normal = the model's +x, through the point between the eyes if they were found on
+  // the geometry, else through the nose tip; +-midline_halfwidth_m) from which the profile falls
+  // into the neck (or, its underside unseen, at which it ends), i.e. the most anterior point of
+  // the chin below the lips; if the profile has none, the most anterior scan point on that plane within
   // chin_search_radius_m of the fitted chin. Off: plain projection. (The eyes are not the most
   // anterior point of their region -- on a deep-set eye that is a lid --; see refine_eyes.)
   bool refine_nose_and_chin = true;
@@ -64,10 +73,12 @@ struct FitParams {
   // Eyes on the scan's own geometry (issue 14): the landmark is the surface point in front of
   // the eyeball's centre along the face's forward axis -- the apex of the eyeball (or its
   // cornea) in an open eye, of the lid that hugs it in a closed one. Either is a dome: a local
-  // maximum of the face's height h = z.p from which eight rays of eye_dome_scale_m fall by at
-  // least eye_min_dome_m (a curvature radius below scale^2 / (2 min_dome), about 23 mm: an
-  // eyeball's 12 mm and a cornea's 8 mm pass, a brow ridge or the nose bridge, flat along one
-  // direction, and a cheekbone, broad, do not) and by at most eye_max_dome_m, or meet the edge
+  // maximum of the face's height h = z.p about which eight rays of eye_dome_scale_m, in four
+  // opposite pairs, fall by at least eye_min_dome_m on each pair's mean (a curvature radius
+  // below scale^2 / (2 min_dome), about 23 mm: an eyeball's 12 mm and a cornea's 8 mm pass, a
+  // brow ridge or the nose bridge, flat along one direction, and a cheekbone, broad, do not;
+  // the mean over opposite rays does not see a tilt of the fitted frame), the least pair by at
+  // most eye_max_dome_m, no ray by more than 3 mm (off a glasses frame's rim), or meet the edge
   // of a lid first (a rise of 1.5 mm: a deep-set eye's apex lies against it); at least three
   // rays must fall. The search: a height field of the scan (front-most surface, eye_cell_m
   // cells) within eye_search_radius_m of each registered eye estimate, more than
@@ -113,6 +124,9 @@ struct ShapeFit {
   // extremum; chin: the profile's pogonion) rather than only projected from the model.
   std::array<bool, 4> on_geometry{};
   std::array<double, 2> eye_dome_m{};     // the fall of the eyes' domes at eye_dome_scale_m (0: none)
+  // Eyes found on the geometry: how far the scan's front-most surface halfway between them (the
+  // nasal bridge) lies in front of them along the face's forward axis (0: none, or not found).
+  double eye_bridge_m = 0.0;
   // How far the fitted shape lies outside the model's training population: the rms of the mode
   // coefficients in standard deviations, and how many sit at the +-max_b_sd limit (a face
   // outside the model's span drives many modes there; its model landmarks are then guesses).

@@ -72,6 +72,7 @@ void anatomy_doubts(const ShapeFit& fit, const TrustLimits& L, std::vector<FitDo
   dome("left eye's dome", fit.eye_dome_m[0], L.min_eye_dome_m, L.max_eye_dome_m);
   dome("right eye's dome", fit.eye_dome_m[1], L.min_eye_dome_m, L.max_eye_dome_m);
   dome("the domes' difference", std::abs(fit.eye_dome_m[0] - fit.eye_dome_m[1]), 0.0, L.max_eye_dome_difference_m);
+  range("nasal bridge in front of the eyes", fit.eye_bridge_m, L.min_eye_bridge_m, 1.0);
 }
 
 }  // namespace

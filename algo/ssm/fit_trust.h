@@ -57,6 +57,13 @@ struct TrustLimits {
   // 1.90 mm there, with eyes 3.5-5.2 mm off, which this test refuses; the trusted foreign scans
   // whose eyes were right had 0.57-1.13 mm, alike within 0.21 mm (seeds 4, 7, 15, 26, 31, 33).
   double min_eye_dome_m = 0.00045, max_eye_dome_m = 0.0013, max_eye_dome_difference_m = 0.0004;
+  // And the eyes lie in their sockets, behind the nasal bridge (ShapeFit::eye_bridge_m): the
+  // front-most surface halfway between them is in front of them by the depth of the bridge
+  // over the corneas, measured 13.8-33.0 mm on the 37 foreign and 5 of our heads with their true
+  // landmarks (16.1 mm and more but one). Two domes on the brows, or on the cheekbones beside a
+  // lower nose, have no bridge in front of them: 0.7-4.8 mm on the foreign scans where the
+  // finder took such a pair (seeds 25, 30, 6, 35, 37; eyes 15-24 mm off).
+  double min_eye_bridge_m = 0.010;
 };
 
 enum class DoubtKind : std::uint8_t {

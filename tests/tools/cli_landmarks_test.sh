@@ -24,15 +24,21 @@ check no-args 2 landmarks
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n5 5 5\n5.01 5 5\n5 5.01 5\n3 0 1 2\n' >"$work/tri.ply"
 check not-a-face 3 landmarks --mesh "$work/tri.ply" --out "$work/x.json"
 
-# A face outside the model's span (a foreign head, never in the model's training; issue 14) whose
-# eyes are not found on its own geometry (seed 9: deep-set eyes): refused as out of span, with
-# the fit's figures and what was found on the geometry in the JSON. (A foreign head whose four
-# landmarks are found there is measured: fm_test_ssm, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry.)
+# Foreign heads (never in the model's training; issue 14). Seed 9's deep-set eyes lay under
+# the skin until the generator opened their sockets; now its four landmarks are found on its own
+# geometry and it is measured (exit 0). Refused (exit 3), with the reasons and the fit's figures
+# in the JSON: seed 2 as a woman (fat 0.5), whose right eye's dome is sharper than a cornea's
+# (the one refusal among 22 true foreign heads tried at fat 0.5; the others are trusted).
+# (Their accuracy: fm_test_ssm, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry.)
 check foreign-head 0 head --family foreign --subject-seed 9 --sex f --fat 0.5 --out "$work/foreign.ply" \
       --landmarks-out "$work/foreign_true.json"
-check foreign-refused 3 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
-grep -q "outside the shape model's span" "$work/err" && ok "foreign head: out of span" || bad "foreign head: $(cat "$work/err")"
-has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm refinement_mm nonrigid
+check foreign-measured 0 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
+expect foreign-measured '"trusted": true'
+check foreign-head-2 0 head --family foreign --subject-seed 2 --sex f --fat 0.5 --out "$work/foreign2.ply" \
+      --landmarks-out "$work/foreign2_true.json"
+check foreign-refused 3 landmarks --mesh "$work/foreign2.ply" --out "$work/x.json" --json
+grep -q "cannot be trusted" "$work/err" && ok "foreign head: refused with its reason" || bad "foreign head: $(cat "$work/err")"
+has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm eye_bridge_mm refinement_mm nonrigid
 
 # The full chain on a short recording.
 check simulate 0 simulate --out "$work/rec" --subject-seed 7 --sex m --fat 0.4 --frames 40
@@ -45,15 +51,17 @@ has_keys "$work/prof.json" landmarks_ms measure_ms after_last_frame_ms
 check scan-bad-model 2 scan "$work/rec" --model "$work/bad.fmssm"
 check scan-missing-dir 2 scan "$work/nope"
 
-# The landmark study (issue 14): a subject whose true head cannot be measured (the foreign
-# generator's seed 38 puts its left eye 11 mm from its own mesh) is listed with the reason and
-# left out of the summary, and the study goes on (it used to end there, writing nothing).
+# The landmark study (issue 14) on foreign seeds 38 and 39 (10 frames: too few to fuse a head,
+# the reasons are listed). Seed 38's true head could not be measured before the generator
+# opened its eye sockets (its left eye 11 mm inside its own mesh; the study ended there, every
+# row lost, then listed it as excluded); now its truth is measured and both subjects are in the
+# summary. (The exclusion itself stays, for a generator's head that cannot be measured: no
+# generator head reaches it now.)
 check study 0 landmark-study --subjects 2 --families foreign --foreign-seed-base 38 --frames 10 \
       --work "$work/study" --out-csv "$work/study.csv" --json-out "$work/study.json"
-grep -q '^foreign,38,.*excluded: the true head cannot be measured' "$work/study.csv" \
-  && ok "study: subject 38 listed as excluded" || bad "study: subject 38: $(grep '^foreign,38' "$work/study.csv" | head -c 300)"
+grep '^foreign,38,' "$work/study.csv" | grep -vq 'excluded' \
+  && ok "study: subject 38's truth measured" || bad "study: subject 38: $(grep '^foreign,38' "$work/study.csv" | head -c 300)"
 grep -q '^foreign,39,' "$work/study.csv" && ok "study: went on to subject 39" || bad "study: no row for subject 39"
-grep -q '"subjects": 1,' "$work/study.json" && grep -q '"seed": 38' "$work/study.json" \
-  && ok "study: summary of 1 subject, 38 excluded" || bad "study: summary $(head -c 300 "$work/study.json")"
+grep -q '"subjects": 2,' "$work/study.json" && ok "study: summary of 2 subjects" || bad "study: summary $(head -c 300 "$work/study.json")"
 
 finish

@@ -153,10 +153,11 @@ TEST(FitShapeModel, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry) {
       EXPECT_LE(e, 0.006) << "foreign head " << seed << " trusted with an eye off";
     }
   }
-  // Issue 14 asks 90 % of foreign scans trusted; the domes are found on about 80 % of the true
-  // foreign heads (20 of 24 tried, deep-set eyes missed) and the test's six must not fall below
-  // half, the mechanism's floor until the deep-set case is solved.
-  EXPECT_GE(2 * found, heads);
+  // Issue 14 asks 90 % of foreign scans trusted. Since the generator opens every eye's socket
+  // (a deep-set eye's eyeball lay under the skin before) and the domes are judged by opposite
+  // rays' mean fall (a tilt of the fitted frame no longer hides them), the eyes are found on the
+  // true foreign heads of the landmark study but for the odd one: of six, one may be missed.
+  EXPECT_GE(found, heads - 1);
   ASSERT_GT(found, 0);
   EXPECT_LE(sum / found, 0.003) << "mean of the worse eye's error where the eyes were found";
 }

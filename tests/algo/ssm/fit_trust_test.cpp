@@ -77,6 +77,7 @@ ShapeFit found_face() {
   f.on_geometry = {true, true, true, true};
   f.on_target = {Vec3(0.031, 0.045, 0.07), Vec3(-0.031, 0.045, 0.07), Vec3(0.0, 0.0, 0.1), Vec3(0.0, -0.065, 0.08)};
   f.eye_dome_m = {0.0008, 0.0009};  // corneas seen on a scan
+  f.eye_bridge_m = 0.02;            // behind the nasal bridge
   return f;
 }
 
@@ -143,6 +144,13 @@ TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
   f.eye_dome_m = {0.00046, 0.00085};  // just within each limit
   EXPECT_TRUE(assess_fit(f, L).empty());
   f.eye_dome_m = {0.00129, 0.00129};
+  EXPECT_TRUE(assess_fit(f, L).empty());
+  // Domes with no nasal bridge in front of them (issue 14: glasses frames' rims, brows: foreign
+  // scans 25 and 30 trusted with their eyes 22-24 mm off before this test). At the limit: trusted.
+  f = found_face();
+  f.eye_bridge_m = 0.0007;
+  EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: nasal bridge in front of the eyes 0.7 mm (limit 10.0 mm)");
+  f.eye_bridge_m = L.min_eye_bridge_m;
   EXPECT_TRUE(assess_fit(f, L).empty());
   // The frame is the fit's: a head turned 30 degrees about y is the same face.
   f = found_face();
