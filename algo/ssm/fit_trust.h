@@ -59,8 +59,8 @@ struct TrustLimits {
   double min_eye_dome_m = 0.00045, max_eye_dome_m = 0.0013, max_eye_dome_difference_m = 0.0004;
   // And the eyes lie in their sockets, behind the nasal bridge (ShapeFit::eye_bridge_m): the
   // front-most surface halfway between them is in front of them by the depth of the bridge
-  // over the corneas, measured 13.8-33.0 mm on the 37 foreign and 5 of our heads with their true
-  // landmarks (16.1 mm and more but one). Two domes on the brows, or on the cheekbones beside a
+  // over the corneas, measured 13.8-33.0 mm on the reconstructions of 37 foreign and 5 of our
+  // heads at their true eye landmarks (16.1 mm and more but one). Two domes on the brows, or on the cheekbones beside a
   // lower nose, have no bridge in front of them: 0.7-4.8 mm on the foreign scans where the
   // finder took such a pair (seeds 25, 30, 6, 35, 37; eyes 15-24 mm off).
   double min_eye_bridge_m = 0.010;
