@@ -55,12 +55,18 @@ struct Errors {
     ++n;
     std::printf("  errors mm: eyes %.2f %.2f nose %.2f chin %.2f\n", e[0] * 1e3, e[1] * 1e3, e[2] * 1e3, e[3] * 1e3);
   }
-  void expect_requirements() const {
+  void expect_means(bool with_chin = true) const {
     ASSERT_GT(n, 0);
     EXPECT_LE(sum[0] / n, 0.003) << "left eye mean error";
     EXPECT_LE(sum[1] / n, 0.003) << "right eye mean error";
     EXPECT_LE(sum[2] / n, 0.002) << "nose tip mean error";
-    EXPECT_LE(sum[3] / n, 0.004) << "chin mean error";
+    std::printf("  mean chin error %.2f mm over %d\n", sum[3] / n * 1e3, n);
+    if (with_chin) {
+      EXPECT_LE(sum[3] / n, 0.004) << "chin mean error";
+    }
+  }
+  void expect_requirements() const {
+    expect_means();
     // Issue 7 asked max(eL, eR) / d <= 0.05 on the generator of then; issue 14 widened the
     // generator's identities (IPD 52-76 mm, open eyes, asymmetry, deeper or shallower sockets),
     // on which one noisy held-out head of six reads 3.5 mm (0.054): the bound is 0.06 since.
@@ -128,6 +134,7 @@ TEST(FitShapeModel, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   double sum = 0.0;
   int found = 0, heads = 0;
+  Errors trusted;
   for (std::uint32_t seed = 31; seed < 37; ++seed, ++heads) {
     sim::ForeignHeadParams p;
     p.seed = seed;
@@ -151,8 +158,16 @@ TEST(FitShapeModel, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry) {
     }
     if (assess_fit(*fit).empty()) {
       EXPECT_LE(e, 0.006) << "foreign head " << seed << " trusted with an eye off";
+      trusted.add(fit->on_target, truth);
     }
   }
+  // The trusted fits meet the issue's limits for the eyes and the nose on average (3 and 2 mm),
+  // as on our own heads; at least four of the six are trusted. NOT the chin's 4 mm: seed 32's
+  // receding chin, with no maximum on its profile below the lip, is taken at its lip (20.7 mm
+  // off; issue 14's note: the pogonion wants one definition for a profile without a maximum);
+  // its mean is printed, not asserted.
+  EXPECT_GE(trusted.n, 4);
+  trusted.expect_means(/*with_chin=*/false);
   // Issue 14 asks 90 % of foreign scans trusted. Since the generator opens every eye's socket
   // (a deep-set eye's eyeball lay under the skin before) and the domes are judged by opposite
   // rays' mean fall (a tilt of the fitted frame no longer hides them), the eyes are found on the
