@@ -320,12 +320,13 @@ class Fitter final : public TargetSurface {
     double fall = 0.0;       // the least fall of those
   };
 
-  std::vector<EyeCandidate> eye_domes(const Vec3& centre, const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z) const {
-    const double cell = p_.eye_cell_m, reach = p_.eye_search_radius_m + p_.eye_dome_scale_m + 0.002;
-    const int half = static_cast<int>(std::ceil(reach / cell));
+  // The front-most scan surface over a square grid in the face frame (x, y, z) about `centre`:
+  // (2 half + 1)^2 cells of `cell` (row-major, j along y), each the greatest height z.(p - centre)
+  // of the triangles covering the cell's centre; kNoHeight where none does.
+  static constexpr double kNoHeight = -1e300;
+  std::vector<double> front_heights(const Vec3& centre, const Vec3& x, const Vec3& y, const Vec3& z, double cell, int half) const {
     const int n = 2 * half + 1;
-    constexpr double kNone = -1e300;
-    std::vector<double> h(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), kNone);
+    std::vector<double> h(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), kNoHeight);
     auto at = [&](int i, int j) -> double& { return h[static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)]; };
     for (const Face& t : target_.faces) {
       std::array<double, 3> u{}, v{}, w{};
@@ -352,6 +353,16 @@ class Fitter final : public TargetSurface {
         }
       }
     }
+    return h;
+  }
+
+  std::vector<EyeCandidate> eye_domes(const Vec3& centre, const Vec3& nose, const Vec3& x, const Vec3& y, const Vec3& z) const {
+    const double cell = p_.eye_cell_m, reach = p_.eye_search_radius_m + p_.eye_dome_scale_m + 0.002;
+    const int half = static_cast<int>(std::ceil(reach / cell));
+    const int n = 2 * half + 1;
+    constexpr double kNone = kNoHeight;
+    std::vector<double> h = front_heights(centre, x, y, z, cell, half);
+    auto at = [&](int i, int j) -> double& { return h[static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i)]; };
     const int d = static_cast<int>(std::lround(p_.eye_dome_scale_m / cell));
     const int dd = static_cast<int>(std::lround(p_.eye_dome_scale_m / cell / std::numbers::sqrt2));
     const int peak = static_cast<int>(std::lround(0.0015 / cell));
@@ -423,29 +434,9 @@ class Fitter final : public TargetSurface {
   }
 
   // How far the front-most scan surface on the line through p along z lies in front of p
-  // (x, y, z: the face frame); -1e300 if the line misses the scan.
+  // (x, y, z: the face frame); kNoHeight if the line misses the scan.
   double front_depth(const Vec3& p, const Vec3& x, const Vec3& y, const Vec3& z) const {
-    double best = -1e300;
-    for (const Face& t : target_.faces) {
-      std::array<double, 3> u{}, v{}, w{};
-      for (std::size_t c = 0; c < 3; ++c) {
-        const Vec3 d = target_.vertices[ix(t[c])] - p;
-        u[c] = d.dot(x);
-        v[c] = d.dot(y);
-        w[c] = d.dot(z);
-      }
-      if (std::min({u[0], u[1], u[2]}) > 0.0 || std::max({u[0], u[1], u[2]}) < 0.0 || std::min({v[0], v[1], v[2]}) > 0.0 ||
-          std::max({v[0], v[1], v[2]}) < 0.0) {
-        continue;
-      }
-      const double area = (u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0]);
-      if (std::abs(area) < 1e-18) continue;
-      const double b1 = ((0.0 - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (0.0 - v[0])) / area;
-      const double b2 = ((u[1] - u[0]) * (0.0 - v[0]) - (0.0 - u[0]) * (v[1] - v[0])) / area;
-      if (b1 < 0.0 || b2 < 0.0 || b1 + b2 > 1.0) continue;
-      best = std::max(best, (1.0 - b1 - b2) * w[0] + b1 * w[1] + b2 * w[2]);
-    }
-    return best;
+    return front_heights(p, x, y, z, p_.eye_cell_m, 0).front();
   }
 
   // The eyes as a pair (FitParams::refine_eyes): of the two sides' domes, the pair with the
@@ -673,9 +664,9 @@ class Fitter final : public TargetSurface {
     return {};
   }
 
-  // The share of all model points with a non-boundary pair within inlier_distance_m.
-  double inlier_share_now() {
-    const auto all = subset(0);
+  // The share of the model points `all` with a non-boundary pair within inlier_distance_m; the
+  // pairs stay in pairs_.
+  double inlier_share(const std::vector<std::int32_t>& all) {
     match(all, p_.inlier_distance_m, false);
     return static_cast<double>(pairs_.size()) / static_cast<double>(all.size());
   }
@@ -688,9 +679,9 @@ class Fitter final : public TargetSurface {
     auto starts = initial_poses();
     if (!starts) return std::move(starts).error();
     const std::size_t n = std::min(starts->size(), static_cast<std::size_t>(std::max(1, p_.starts)));
+    const auto all = subset(0);
     Status last{};
-    bool any = false;
-    double best_share = -1.0;
+    double best_share = -1.0;  // none fitted yet
     Similarity best_T;
     Eigen::VectorXd best_b;
     for (std::size_t k = 0; k < n; ++k) {
@@ -700,15 +691,14 @@ class Fitter final : public TargetSurface {
         last = std::move(s);
         continue;
       }
-      const double share = inlier_share_now();
-      if (!any || share > best_share) {
-        any = true;
+      const double share = inlier_share(all);
+      if (share > best_share) {
         best_share = share;
         best_T = T_;
         best_b = b_;
       }
     }
-    if (!any) return last;
+    if (best_share < 0.0) return last;
     T_ = best_T;
     b_ = best_b;
     return {};
@@ -717,8 +707,7 @@ class Fitter final : public TargetSurface {
   ShapeFit result() {
     ShapeFit out;
     const auto all = subset(0);
-    match(all, p_.inlier_distance_m, false);
-    out.inlier_share = static_cast<double>(pairs_.size()) / static_cast<double>(all.size());
+    out.inlier_share = inlier_share(all);
     std::vector<std::uint8_t> inlier(all.size(), 0);
     std::vector<double> dist(all.size(), 0.0);
     for (const Pair& q : pairs_) {
