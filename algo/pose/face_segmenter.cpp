@@ -68,6 +68,10 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
   closed_.assign(n, 0);
   zbuf_.assign(n, 0.0f);
   ztmp_.assign(n, 0.0f);
+  zneck_.assign(n, 0);
+  zneck_tmp_.assign(n, 0);
+  neck_.assign(points_.size(), 0);
+  for (std::size_t j = 0; j < kept.size(); ++j) neck_[j] = model.region[kept[j]] == FaceRegion::kNeck ? 1 : 0;
 }
 
 void FaceSegmenter::clear_box(const recon::PixelBox& b) noexcept {
@@ -103,17 +107,30 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
       for (int u = b.u0; u <= b.u1; ++u) {
         const std::size_t i = at(u, v);
         ztmp_[i] = zbuf_[i];
+        zneck_tmp_[i] = zneck_[i];
         if (zbuf_[i] > 0.0f || mask_[i] == 0) continue;
         for (int d = 1; d <= r; ++d) {
           const int ua = pass == 0 ? u - d : u, va = pass == 0 ? v : v - d;
           const int ub = pass == 0 ? u + d : u, vb = pass == 0 ? v : v + d;
-          if (ua >= b.u0 && va >= b.v0 && zbuf_[at(ua, va)] > 0.0f) { ztmp_[i] = zbuf_[at(ua, va)]; break; }
-          if (ub <= b.u1 && vb <= b.v1 && zbuf_[at(ub, vb)] > 0.0f) { ztmp_[i] = zbuf_[at(ub, vb)]; break; }
+          std::size_t j = 0;
+          if (ua >= b.u0 && va >= b.v0 && zbuf_[at(ua, va)] > 0.0f) {
+            j = at(ua, va);
+          } else if (ub <= b.u1 && vb <= b.v1 && zbuf_[at(ub, vb)] > 0.0f) {
+            j = at(ub, vb);
+          } else {
+            continue;
+          }
+          ztmp_[i] = zbuf_[j];
+          zneck_tmp_[i] = zneck_[j];
+          break;
         }
       }
     }
     for (int v = b.v0; v <= b.v1; ++v) {
-      for (int u = b.u0; u <= b.u1; ++u) zbuf_[at(u, v)] = ztmp_[at(u, v)];
+      for (int u = b.u0; u <= b.u1; ++u) {
+        zbuf_[at(u, v)] = ztmp_[at(u, v)];
+        zneck_[at(u, v)] = zneck_tmp_[at(u, v)];
+      }
     }
   }
 }
@@ -144,7 +161,10 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
     for (int v = v0; v <= v1; ++v) {
       for (int u = u0; u <= u1; ++u) {
         const std::size_t k = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
-        if (mask_[k] == 0 || p.z() < zbuf_[k]) zbuf_[k] = p.z();
+        if (mask_[k] == 0 || p.z() < zbuf_[k]) {
+          zbuf_[k] = p.z();
+          zneck_[k] = neck_[i];
+        }
         mask_[k] = 1;
       }
     }
@@ -186,7 +206,8 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
       const float d = depth_m[k], zm = zbuf_[k];
       const bool candidate = holes && in_model && d <= 0.0f && inner_[k] != 0;
       if (holes) inner_[k] = candidate ? 1 : 0;
-      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - p_.band_front_m && d <= zm + p_.band_back_m ? 1 : 0;
+      const float back = zneck_[k] != 0 ? p_.neck_band_back_m : p_.band_back_m;
+      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - p_.band_front_m && d <= zm + back ? 1 : 0;
     }
   }
   // A candidate dropout is kept iff the kept pixels enclose it (their closing by

@@ -31,6 +31,14 @@ struct SegmentParams {
                                // subjects, shaped model: erode 0: precision down to 0.965)
   float band_front_m = 0.015f;  // measured depth may be this much nearer than the model ...
   float band_back_m = 0.030f;   // ... or this much farther (the generic model is not the person)
+  // The neck's band behind the model is wider: where the neck lies behind the face varies
+  // between people far more than the face's shape does. Measured on the foreign family (never
+  // trained on): its front 55-75 mm behind the chin; with the face's 30 mm band the mask lost
+  // the neck and the shelf under the chin, and on 6 of 37 heads a measurement sphere reached
+  // the cut (scan refused); with 60 mm none. Nothing to drop lies that close behind the neck:
+  // the shoulders are outside the model, a chair back behind them (room scene: precision
+  // 0.9987 either way).
+  float neck_band_back_m = 0.060f;
   // A pixel without a measured depth (a dropout of the sensor) is kept iff it lies
   // hole_interior_px inside the model's silhouette (nothing contradicts the model there) and
   // the kept pixels enclose it (inside their closing by hole_close_px): near the outline the
@@ -97,6 +105,8 @@ class FaceSegmenter {
   float spacing_m_;
   std::vector<std::uint8_t> mask_, tmp_, inner_, closed_;
   std::vector<float> zbuf_, ztmp_;
+  std::vector<std::uint8_t> zneck_, zneck_tmp_;  // per pixel: zbuf_'s model point is on the neck
+  std::vector<std::uint8_t> neck_;               // per model point: 1 on the neck
   recon::PixelBox last_box_;  // the region written by the previous call (cleared first)
 };
 

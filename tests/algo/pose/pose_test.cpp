@@ -1,5 +1,6 @@
 // Head pose, pose filter and segmentation (issue 6) on simulated Kinect frames of a generator
 // head (fm_sim, in memory), with the committed generic face model (data/pose/head_model.fmhm).
+#include <cstdio>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -272,6 +273,58 @@ TEST(FaceSegmenter, DropsABoxInFrontOfTheFaceAndTheShoulders) {
   EXPECT_GT(face, 4500);
 }
 
+TEST(FaceSegmenter, KeepsANeckLyingFartherBehindTheFaceThanTheModels) {
+  // People differ in where the neck lies behind the face far more than in the face's shape:
+  // this head's neck is moved back by up to 35 mm (0 at the chin, all of it from 30 mm below),
+  // beyond the face's 30 mm band behind the model but within the neck's.
+  const TriMesh& mesh = world().head.mesh;
+  const Vec3 chin = world().head.landmarks.chin;
+  const std::span<const sim::PixelLabel> region = sim::template_vertex_regions();
+  ASSERT_EQ(region.size(), mesh.vertices.size());
+  constexpr double kBack = 0.035;
+  std::vector<Vec3> moved = mesh.vertices;
+  for (std::size_t i = 0; i < moved.size(); ++i) {
+    if (region[i] == sim::PixelLabel::kNeck) moved[i].z() -= kBack * std::clamp((chin.y() - moved[i].y()) / 0.03, 0.0, 1.0);
+  }
+  const Eigen::Isometry3d T = head_pose(0, 0, 0);
+  for (Vec3& v : moved) v = T * v;
+  sim::KinectSimulator kinect(sim::KinectParams{});
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(640 * 480));
+  kinect.render(std::vector<sim::SceneMesh>{{moved, mesh.faces}}, 5, raw);
+  recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+  pyr.load_raw(raw);
+  HeadTracker tracker(tracker_config(), world().model);
+  const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+  ASSERT_TRUE(r.measurement.found);  // the pose fit uses the face only
+  // The front of the moved neck: 35-90 mm below the chin, within 30 mm of the midline.
+  const recon::LevelIntrinsics li = pyr.intrinsics(0);
+  const Eigen::Isometry3d T_head_cam = T.inverse();
+  auto neck_recall = [&](const SegmentParams& sp) {
+    FaceSegmenter seg(Intrinsics{}, world().model, sp);
+    (void)seg.segment(pyr.depth_m(), r.measurement.T_cam_head, r.measurement.scale, r.measurement.shape, true);
+    int neck = 0, kept = 0;
+    for (int v = 0; v < li.height; ++v) {
+      for (int u = 0; u < li.width; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v * li.width + u);
+        const float z = pyr.depth_m()[i];
+        if (z <= 0.0f) continue;
+        const Vec3 p = T_head_cam * li.backproject(u, v, z).cast<double>();
+        if (p.y() > chin.y() - 0.035 || p.y() < chin.y() - 0.09 || std::fabs(p.x()) > 0.03 || p.z() < chin.z() - 0.15) continue;
+        ++neck;
+        kept += seg.mask()[i] != 0;
+      }
+    }
+    EXPECT_GT(neck, 300);
+    return neck > 0 ? static_cast<double>(kept) / neck : 0.0;
+  };
+  SegmentParams face_band;  // the neck held to the face's band
+  face_band.neck_band_back_m = face_band.band_back_m;
+  const double with_face_band = neck_recall(face_band), with_neck_band = neck_recall(SegmentParams{});
+  std::printf("front of the neck kept: %.3f with the face's band, %.3f with the neck's\n", with_face_band, with_neck_band);
+  EXPECT_LT(with_face_band, 0.5);
+  EXPECT_GT(with_neck_band, 0.95);
+}
+
 TEST(FaceSegmenter, KeepsDropoutsInsideTheSilhouetteOnlyWhenMeasured) {
   // A 6 x 6 pixel hole (no depth) in the cheek: inside the silhouette, so part of the face when
   // the pose was measured in this frame; with keep_dropouts false (a coasting frame) it is not.
@@ -333,6 +386,7 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
   }
   const double precision = static_cast<double>(tp) / static_cast<double>(tp + fp);
   const double recall = static_cast<double>(tp) / static_cast<double>(tp + fn);
+  std::printf("segmentation over 16 frames: precision %.4f, recall %.4f\n", precision, recall);
   EXPECT_GE(precision, 0.98);
   EXPECT_GE(recall, 0.95);
 }
