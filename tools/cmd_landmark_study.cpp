@@ -82,6 +82,7 @@ std::array<double, 4> normalised(const FaceMeasurements& m) {
 
 struct Row {
   std::string family, sex, reasons;
+  std::string head;  // the head's description: its features (foreign: nose, chin, eyes, beard, glasses)
   std::uint32_t seed = 0;
   double fat = 0.0, size = 0.0;
   int frames_total = 0, frames_fused = 0;
@@ -165,6 +166,7 @@ Result<Row> run_subject(const StudyOptions& o, const ReplayOptions& replay, cons
   r.size = c.size;
   auto head = load_head(c);
   if (!head) return std::move(head).error();
+  r.head = head->description;
   const fs::path dir = fs::path(o.work) / ((family == "foreign" ? "foreign" : "subject") + std::to_string(c.subject_seed));
   std::error_code ec;
   if (!fs::exists(dir / "INDEX.txt", ec)) {
@@ -261,7 +263,7 @@ std::string csv_header() {
   for (const char* l : kLandmarks) h += std::string(",conf_") + l;
   h += ",trusted,ab_trusted";
   for (const char* m : kMeasures) h += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
-  h += ",ab_lowest_below_chin_true_mm,ab_lowest_below_chin_scan_mm,ab_lowest_below_chin_truelm_mm,reasons\n";
+  h += ",ab_lowest_below_chin_true_mm,ab_lowest_below_chin_scan_mm,ab_lowest_below_chin_truelm_mm,head,reasons\n";
   return h;
 }
 
@@ -276,7 +278,7 @@ std::string csv_row(const Row& r) {
   s += std::string(",") + (r.trusted ? "1" : "0") + "," + (r.ab_trusted ? "1" : "0");
   for (std::size_t k = 0; k < 4; ++k) s += "," + num(r.truth[k], "%.6f") + "," + num(r.scan[k], "%.6f") + "," + num(r.scan_true_lm[k], "%.6f");
   s += "," + num(r.ab_lowest_true_mm, "%.2f") + "," + num(r.ab_lowest_scan_mm, "%.2f") + "," + num(r.ab_lowest_truelm_mm, "%.2f");
-  s += "," + csv_safe(r.reasons);
+  s += "," + csv_safe(r.head) + "," + csv_safe(r.reasons);
   return s;
 }
 

@@ -62,6 +62,10 @@ check study 0 landmark-study --subjects 2 --families foreign --foreign-seed-base
 grep '^foreign,38,' "$work/study.csv" | grep -vq 'excluded' \
   && ok "study: subject 38's truth measured" || bad "study: subject 38: $(grep '^foreign,38' "$work/study.csv" | head -c 300)"
 grep -q '^foreign,39,' "$work/study.csv" && ok "study: went on to subject 39" || bad "study: no row for subject 39"
+# Each row names the head's features (glasses, beard, nose ...), for a breakdown by feature.
+head -n 1 "$work/study.csv" | grep -q ',head,reasons$' && ok "study: a head column" || bad "study: header $(head -n 1 "$work/study.csv" | tail -c 200)"
+grep '^foreign,39,' "$work/study.csv" | grep -q ',foreign head (seed 39  [mf]  fat [0-9.]*  size [0-9.]*  cell [0-9.]* mm; nose [a-z]*  chin [a-z]*  eyes ' \
+  && ok "study: subject 39's features" || bad "study: subject 39's head: $(grep '^foreign,39,' "$work/study.csv" | tail -c 300)"
 grep -q '"subjects": 2,' "$work/study.json" && ok "study: summary of 2 subjects" || bad "study: summary $(head -c 300 "$work/study.json")"
 
 finish
