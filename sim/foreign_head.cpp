@@ -644,8 +644,12 @@ TriMesh make_glasses(const ForeignField& f, const Vec3& le, const Vec3& re) {
     std::vector<Vec3> temple{outer[static_cast<std::size_t>(s)]};
     for (double z = outer[static_cast<std::size_t>(s)].z() - 0.008; z > -0.015; z -= 0.008) {
       const double y = outer[static_cast<std::size_t>(s)].y() + 0.004;
-      double x = side * 0.12;  // walk in to the skin, then stay 4 mm out
-      while (std::abs(x) > 0.02 && f(Vec3(x, y, z)) > 0.0) x -= side * 0.0005;
+      // Walk in to the skin, then stay 4 mm out; never inwards of the rim's outer end (the
+      // first steps back lie in front of the face's side, where no skin is met: walking on to
+      // the midline put the temples across the eye openings, 6 mm in front of the eyes).
+      const double x_min = std::abs(outer[static_cast<std::size_t>(s)].x());
+      double x = side * 0.12;
+      while (std::abs(x) > x_min && f(Vec3(x, y, z)) > 0.0) x -= side * 0.0005;
       temple.emplace_back(x + side * 0.004, y, z);
     }
     add_tube(g, temple, r, false);

@@ -161,6 +161,22 @@ TEST(ForeignHead, IdentitiesReachBeyondOurGenerator) {
   EXPECT_EQ(draw_foreign_identity(5, true).ipd_m, draw_foreign_identity(5, true).ipd_m);
 }
 
+// Nothing of a glasses frame lies in front of the eye openings: the rims pass 23 mm to either
+// side of each eye and 16 mm above and below it, the temples run back from the rims' outer ends
+// (before 2026-12-24 their first segments crossed in front of both eyes, 6 mm before them: no
+// eye behind glasses could be seen from the front). The first male identity with glasses.
+TEST(ForeignHead, GlassesLeaveTheEyeOpeningsFree) {
+  std::uint32_t seed = 1;
+  while (!draw_foreign_identity(seed, true).glasses) ++seed;
+  const ForeignHead h = generate_foreign_head(coarse(seed, true));
+  ASSERT_FALSE(h.glasses.faces.empty());
+  int in_front = 0;
+  for (const Vec3& g : h.glasses.vertices) {
+    for (const Vec3& e : {h.landmarks.left_eye, h.landmarks.right_eye}) in_front += std::abs(g.x() - e.x()) < 0.012 && std::abs(g.y() - e.y()) < 0.006;
+  }
+  EXPECT_EQ(in_front, 0) << "seed " << seed;
+}
+
 TEST(ForeignHead, AccessoriesAreApartFromTheSkin) {
   const ForeignHead& h = head();
   EXPECT_EQ(h.beard_face.size(), h.mesh.num_faces());
