@@ -201,8 +201,8 @@ target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SO
 fm_add_test(fm_test_pose
   SOURCES algo/pose/pose_test.cpp
   LIBS fm_algo_pose fm_storage_files fm_sim LABELS algo
-  QEMU_SKIP "FaceSegmenter.SegmentsFaceAndNeckInARoomWhileTheHeadTurns"
-  QEMU_SKIP_WHY "a whole room turn; the pose and segmentation arithmetic runs on aarch64 in ProcessGuided and HeadPose")
+  QEMU_SKIP "FaceSegmenter.SegmentsFaceAndNeckInARoomWhileTheHeadTurns:FaceSegmenter.DropsAGlassesFrameAroundTheEyesOfAForeignHead"
+  QEMU_SKIP_WHY "a whole room turn, and a foreign head's generation and three 16-frame tracks; the pose and segmentation arithmetic runs on aarch64 in ProcessGuided and HeadPose")
 target_compile_definitions(fm_test_pose PRIVATE FM_FACE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/pose/head_model.fmhm")
 
 fm_add_test(fm_test_scan

@@ -43,12 +43,14 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
   for (int m = 0; m < num_modes_; ++m) {
     for (const std::size_t i : kept) modes_.push_back(model.mode(m, i));
   }
-  // The chin: the lowest face point near the midline facing forwards.
+  // The chin and the nose tip: the lowest and the front-most face point near the midline facing
+  // forwards.
   bool have_chin = false;
-  Vec3f chin = Vec3f::Zero();
+  Vec3f chin = Vec3f::Zero(), tip = Vec3f::Zero();
   for (std::size_t i = 0; i < model.size(); ++i) {
     if (model.region[i] != FaceRegion::kFace || std::fabs(model.points[i].x()) > 0.01f || model.normals[i].z() < 0.3f) continue;
     if (!have_chin || model.points[i].y() < chin.y()) chin = model.points[i];
+    if (!have_chin || model.points[i].z() > tip.z()) tip = model.points[i];
     have_chin = true;
   }
   pivot_ = Vec3f(0.0f, chin.y() - p_.pivot_below_chin_m, chin.z() - p_.pivot_behind_chin_m);
@@ -68,10 +70,20 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
   closed_.assign(n, 0);
   zbuf_.assign(n, 0.0f);
   ztmp_.assign(n, 0.0f);
-  zneck_.assign(n, 0);
-  zneck_tmp_.assign(n, 0);
-  neck_.assign(points_.size(), 0);
-  for (std::size_t j = 0; j < kept.size(); ++j) neck_[j] = model.region[kept[j]] == FaceRegion::kNeck ? 1 : 0;
+  zband_.assign(n, 0);
+  zband_tmp_.assign(n, 0);
+  // Each point's depth band: the neck's; the eyes' (SegmentParams::eye_band_front_m), above the
+  // model's nose tip; or the face's.
+  band_.assign(points_.size(), kFaceBand);
+  for (std::size_t j = 0; j < kept.size(); ++j) {
+    const float above_tip = points_[j].y() - tip.y();
+    if (model.region[kept[j]] == FaceRegion::kNeck) {
+      band_[j] = kNeckBand;
+    } else if (have_chin && p_.eye_band_front_m > 0.0f && above_tip > p_.eye_band_above_tip_m[0] && above_tip < p_.eye_band_above_tip_m[1] &&
+               std::fabs(points_[j].x()) >= p_.eye_band_min_abs_x_m) {
+      band_[j] = kEyeBand;
+    }
+  }
 }
 
 void FaceSegmenter::clear_box(const recon::PixelBox& b) noexcept {
@@ -107,7 +119,7 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
       for (int u = b.u0; u <= b.u1; ++u) {
         const std::size_t i = at(u, v);
         ztmp_[i] = zbuf_[i];
-        zneck_tmp_[i] = zneck_[i];
+        zband_tmp_[i] = zband_[i];
         if (zbuf_[i] > 0.0f || mask_[i] == 0) continue;
         for (int d = 1; d <= r; ++d) {
           const int ua = pass == 0 ? u - d : u, va = pass == 0 ? v : v - d;
@@ -121,7 +133,7 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
             continue;
           }
           ztmp_[i] = zbuf_[j];
-          zneck_tmp_[i] = zneck_[j];
+          zband_tmp_[i] = zband_[j];
           break;
         }
       }
@@ -129,7 +141,7 @@ void FaceSegmenter::fill_depth(const recon::PixelBox& b, int r) noexcept {
     for (int v = b.v0; v <= b.v1; ++v) {
       for (int u = b.u0; u <= b.u1; ++u) {
         zbuf_[at(u, v)] = ztmp_[at(u, v)];
-        zneck_[at(u, v)] = zneck_tmp_[at(u, v)];
+        zband_[at(u, v)] = zband_tmp_[at(u, v)];
       }
     }
   }
@@ -163,7 +175,7 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
         const std::size_t k = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
         if (mask_[k] == 0 || p.z() < zbuf_[k]) {
           zbuf_[k] = p.z();
-          zneck_[k] = neck_[i];
+          zband_[k] = band_[i];
         }
         mask_[k] = 1;
       }
@@ -206,8 +218,9 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
       const float d = depth_m[k], zm = zbuf_[k];
       const bool candidate = holes && in_model && d <= 0.0f && inner_[k] != 0;
       if (holes) inner_[k] = candidate ? 1 : 0;
-      const float back = zneck_[k] != 0 ? p_.neck_band_back_m : p_.band_back_m;
-      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - p_.band_front_m && d <= zm + back ? 1 : 0;
+      const float front = zband_[k] == kEyeBand ? p_.eye_band_front_m : p_.band_front_m;
+      const float back = zband_[k] == kNeckBand ? p_.neck_band_back_m : p_.band_back_m;
+      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - front && d <= zm + back ? 1 : 0;
     }
   }
   // A candidate dropout is kept iff the kept pixels enclose it (their closing by

@@ -4,8 +4,9 @@
 // model point facing the camera marks a small square, keeping the nearest model depth),
 // densified by a morphological closing (dilation then erosion) and a final erosion, and then a
 // pixel is kept only where the measured depth agrees with the model's projected depth within a
-// band: a hand or an object in front of the face, the background, the shoulders below the neck
-// (outside the model) and hair standing off the skin are dropped. Dropouts of the sensor
+// band (narrower in front around the eyes, where glasses frames stand): a hand or an object in
+// front of the face, the background, the shoulders below the neck (outside the model) and hair
+// standing off the skin are dropped. Dropouts of the sensor
 // enclosed by kept pixels inside the silhouette are kept (SegmentParams::hole_interior_px).
 //
 // Output: a mask over the level-0 depth image (uint8, 1 = face or neck, 0 = other), with the
@@ -13,6 +14,7 @@
 // nothing. Deterministic; not thread-safe (one instance per thread).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -29,8 +31,21 @@ struct SegmentParams {
   int erode_px = 1;            // then erode the closed mask: the splats and the closing overshoot the
                                // model's outline onto the hair and the shoulders (room scene, five
                                // subjects, shaped model: erode 0: precision down to 0.965)
-  float band_front_m = 0.015f;  // measured depth may be this much nearer than the model ...
-  float band_back_m = 0.030f;   // ... or this much farther (the generic model is not the person)
+  // Measured depth may be band_front_m nearer than the model or band_back_m farther (the
+  // generic model is not the person). The front band is wide because the pose fit sits behind
+  // what stands out of the model (HeadPoseParams::near_occluder_m): a prominent nose, up to
+  // ~25 mm in front of the model's on the foreign family (with 15 mm the mask cut them).
+  float band_front_m = 0.030f;
+  float band_back_m = 0.030f;
+  // Around the eyes the front band is narrow: a glasses frame's rims stand 4-14 mm in front of
+  // the skin (more over the eye openings) and, fused, they carry the eye landmarks (issue 14:
+  // 16 of 37 foreign heads wear them, none had its eyes within 3 mm). The eye band: model points
+  // eye_band_above_tip_m above the model's nose tip, at least eye_band_min_abs_x_m off the
+  // midline (the nose's bridge and dorsum stand out of the generic model more than that in
+  // front; the eyes, lids and brows do not). 0: no eye band.
+  float eye_band_front_m = 0.006f;
+  std::array<float, 2> eye_band_above_tip_m{0.018f, 0.070f};
+  float eye_band_min_abs_x_m = 0.012f;
   // The neck's band behind the model is wider: where the neck lies behind the face varies
   // between people far more than the face's shape does. Measured on the foreign family (never
   // trained on): its front 55-75 mm behind the chin; with the face's 30 mm band the mask lost
@@ -105,8 +120,10 @@ class FaceSegmenter {
   float spacing_m_;
   std::vector<std::uint8_t> mask_, tmp_, inner_, closed_;
   std::vector<float> zbuf_, ztmp_;
-  std::vector<std::uint8_t> zneck_, zneck_tmp_;  // per pixel: zbuf_'s model point is on the neck
-  std::vector<std::uint8_t> neck_;               // per model point: 1 on the neck
+  // The depth band a model point sets (SegmentParams): the face's, the neck's, the eyes'.
+  enum Band : std::uint8_t { kFaceBand = 0, kNeckBand = 1, kEyeBand = 2 };
+  std::vector<std::uint8_t> zband_, zband_tmp_;  // per pixel: the Band of zbuf_'s model point
+  std::vector<std::uint8_t> band_;               // per model point: its Band
   recon::PixelBox last_box_;  // the region written by the previous call (cleared first)
 };
 

@@ -96,6 +96,11 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
   auto model_point = [&](std::size_t i) { return shaped_points ? shaped(i, sh) : points_[i]; };
   const std::size_t np = points_.size();
   const float cos_max = std::cos(p_.max_normal_angle_deg * kDegToRad);
+  // The frame point stands more than near_occluder_m in front of the model point: an occluder
+  // close to the face (a glasses frame), or a feature standing out of the generic model.
+  const auto near_occluded = [&](const Association& a) {
+    return p_.near_occluder_m > 0.0f && a.p_cam.z() - a.q.z() > p_.near_occluder_m;
+  };
   Pose T = initial;
   const float ratio = iterations > 1 ? std::pow(p_.max_dist_end_m / p_.max_dist_start_m, 1.0f / static_cast<float>(iterations - 1)) : 1.0f;
   float tau = shrink ? p_.max_dist_start_m : p_.max_dist_end_m * 2.0f;
@@ -110,6 +115,7 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
       if (!faces_camera(p_cam, n_cam)) continue;
       const Association a = associate(map, li, p_cam, n_cam, cos_max);
       if (!a.ok || (a.p_cam - a.q).norm() > tau) continue;
+      if (near_occluded(a)) continue;
       const float r = a.nq.dot(a.p_cam - a.q);
       VecN J = VecN::Zero();  // (7 + K)
       J.template head<3>() = (a.p_cam - c).cross(a.nq).cast<double>();
@@ -194,6 +200,10 @@ HeadPose HeadPoseEstimator::fit_impl(const recon::PointNormalMap& map, const rec
       }
     }
     const Association a = associate(map, li, p_cam, n_cam, cos_max);
+    if (a.ok && near_occluded(a)) {
+      ++occluded;
+      continue;
+    }
     if (!a.ok || (a.p_cam - a.q).norm() > p_.score_dist_m) continue;
     const float r = a.nq.dot(a.p_cam - a.q);
     sse += static_cast<double>(r) * static_cast<double>(r);

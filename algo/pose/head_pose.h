@@ -69,6 +69,14 @@ struct HeadPoseParams {
   // taken over the points not hidden; at most max_occluded_share of them may be hidden.
   float occluder_m = 0.030f;
   float max_occluded_share = 0.8f;
+  // Occluders close to the face, inside the crop (issue 14: a glasses frame, 4-14 mm in front
+  // of the skin): a model point whose associated frame point lies more than near_occluder_m
+  // nearer the camera is out of the fit and counted hidden. Without it the fit follows the
+  // rims: on the foreign family (37 heads, 16 with glasses) tracking fused as few as 17 of 150
+  // frames (mean 126), with it at least 65 (mean 142). What stands out of the generic model
+  // by more (a prominent nose) is left out the same way, and the face around it holds the
+  // pose. 0: off.
+  float near_occluder_m = 0.006f;
   // found iff inlier share >= min_inlier_share, rms <= max_rms_m, inliers >= min_inliers and
   // free-space share <= max_free_space_share.
   float min_inlier_share = 0.55f;

@@ -1,5 +1,7 @@
 // Head pose, pose filter and segmentation (issue 6) on simulated Kinect frames of a generator
 // head (fm_sim, in memory), with the committed generic face model (data/pose/head_model.fmhm).
+#include <algorithm>
+#include <array>
 #include <cstdio>
 #include <atomic>
 #include <cmath>
@@ -15,6 +17,7 @@
 #include "algo/recon/preprocess.h"
 #include "algo/recon/reconstructor.h"
 #include "sim/acquisition.h"
+#include "sim/foreign_head.h"
 #include "sim/head_generator.h"
 #include "sim/kinect_simulator.h"
 #include "storage/files/face_model_file.h"
@@ -389,6 +392,88 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
   std::printf("segmentation over 16 frames: precision %.4f, recall %.4f\n", precision, recall);
   EXPECT_GE(precision, 0.98);
   EXPECT_GE(recall, 0.95);
+}
+
+// A head our generator never made, wearing glasses (sim/foreign_head: 3.2 mm rims 14 mm in front
+// of the eyes, at least 4 mm off the skin, a bridge, temples to the ears), over the first half
+// of the +-40 deg turn, three ways: as the tree was before issue 14's glasses work (neither
+// rule), with the pose fit's near-occluder rule only, and with the segmenter's eye band too
+// (the defaults). The rule keeps the fit on the face (without it the rims pull the fit off and
+// the pose is lost); the eye band takes the rims around the eyes out of the mask while the
+// skin there stays. The rims are the frame's pixels within 20 mm (across the face) of an eye
+// landmark: the rims' ellipses are 46 x 32 mm about the eyes; the frame over the brows, where
+// it lies 4-6 mm off the skin (inside the 6 mm band), the bridge and the temples stay by design.
+TEST(FaceSegmenter, DropsAGlassesFrameAroundTheEyesOfAForeignHead) {
+  std::uint32_t seed = 1;
+  while (!sim::draw_foreign_identity(seed, true).glasses || sim::draw_foreign_identity(seed, true).beard != sim::Beard::kNone) ++seed;
+  sim::ForeignHeadParams fp;
+  fp.seed = seed;
+  fp.male = true;
+  const sim::ForeignHead head = sim::generate_foreign_head(fp);
+  ASSERT_FALSE(head.glasses.faces.empty());
+  sim::AcquisitionParams acq;
+  acq.frames = 60;
+  acq.seed = 5;
+  sim::SessionRenderer renderer(head.mesh, head.landmarks, acq, sim::KinectParams{}, sim::HeadExtras{head.glasses, {}});
+  struct Run {
+    double rims_kept = 0.0, eyes_kept = 0.0, yaw_err_deg = 0.0;
+  };
+  auto run = [&](bool near_occluder, bool eye_band) {
+    HeadTrackerConfig cfg = tracker_config();
+    if (!near_occluder) {
+      cfg.pose.near_occluder_m = 0.0f;
+      cfg.segment.band_front_m = 0.015f;  // the band before the rule
+    }
+    if (!eye_band) cfg.segment.eye_band_front_m = 0.0f;
+    recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
+    HeadTracker tracker(cfg, world().model);
+    std::vector<std::uint16_t> raw(640 * 480);
+    long long rims = 0, rims_kept = 0, eyes = 0, eyes_kept = 0;
+    std::vector<double> yaw_err;
+    const recon::LevelIntrinsics li = pyr.intrinsics(0);
+    const std::array<Vec3, 2> eye{head.landmarks.left_eye, head.landmarks.right_eye};
+    for (int f = 0; f < 16; ++f) {
+      renderer.render(f, raw);
+      pyr.load_raw(raw);
+      const HeadTrackResult r = tracker.process(pyr, 1.0f / 30.0f);
+      const Eigen::Isometry3d T = renderer.trajectory().T_cam_head(static_cast<std::size_t>(f));
+      const float truth = pose_angles(T.linear().cast<float>()).yaw;
+      yaw_err.push_back(r.measurement.found ? std::fabs(angle_difference(pose_angles(r.measurement.T_cam_head.linear()).yaw, truth)) / kDeg : 180.0);
+      if (!r.segmented) continue;
+      const Eigen::Isometry3d T_head_cam = T.inverse();
+      const std::span<const sim::PixelLabel> labels = renderer.labels();
+      for (int v = 0; v < li.height; ++v) {
+        for (int u = 0; u < li.width; ++u) {
+          const std::size_t i = static_cast<std::size_t>(v * li.width + u);
+          const float z = pyr.depth_m()[i];
+          if (z <= 0.0f) continue;
+          const bool kept = tracker.mask()[i] != 0;
+          const Vec3 p = T_head_cam * li.backproject(u, v, z).cast<double>();
+          for (const Vec3& e : eye) {
+            if (labels[i] == sim::PixelLabel::kOther && (p - e).head<2>().norm() < 0.020) {
+              ++rims;
+              rims_kept += kept;
+            } else if (labels[i] == sim::PixelLabel::kFace && (p - e).norm() < 0.012) {
+              ++eyes;
+              eyes_kept += kept;
+            }
+          }
+        }
+      }
+    }
+    std::sort(yaw_err.begin(), yaw_err.end());
+    return Run{rims > 0 ? static_cast<double>(rims_kept) / static_cast<double>(rims) : 0.0,
+               eyes > 0 ? static_cast<double>(eyes_kept) / static_cast<double>(eyes) : 0.0, yaw_err[yaw_err.size() / 2]};
+  };
+  const Run neither = run(false, false), rule = run(true, false), both = run(true, true);
+  std::printf("foreign seed %u with glasses, 16 frames (neither / near-occluder rule / and the eye band): median yaw error %.1f / %.1f / %.1f deg, "
+              "rims around the eyes kept %.3f / %.3f / %.3f, skin within 12 mm of the eyes kept %.3f / %.3f / %.3f\n",
+              seed, neither.yaw_err_deg, rule.yaw_err_deg, both.yaw_err_deg, neither.rims_kept, rule.rims_kept, both.rims_kept,
+              neither.eyes_kept, rule.eyes_kept, both.eyes_kept);
+  EXPECT_LT(both.yaw_err_deg, 4.0);     // as on our own heads (HeadPose.RecoveredWithoutPriorOnRenderedFrames)
+  EXPECT_GT(neither.yaw_err_deg, 4.0);  // the rims pull the fit off: lost in most frames
+  EXPECT_LT(both.rims_kept, rule.rims_kept);
+  EXPECT_GT(both.eyes_kept, 0.9);
 }
 
 TEST(HeadTracker, NoAllocationPerFrame) {
