@@ -45,17 +45,17 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
   }
   // The chin and the nose tip: the lowest and the front-most face point near the midline facing
   // forwards.
-  bool have_chin = false;
+  bool have_midline = false;
   Vec3f chin = Vec3f::Zero(), tip = Vec3f::Zero();
   for (std::size_t i = 0; i < model.size(); ++i) {
     if (model.region[i] != FaceRegion::kFace || std::fabs(model.points[i].x()) > 0.01f || model.normals[i].z() < 0.3f) continue;
-    if (!have_chin || model.points[i].y() < chin.y()) chin = model.points[i];
-    if (!have_chin || model.points[i].z() > tip.z()) tip = model.points[i];
-    have_chin = true;
+    if (!have_midline || model.points[i].y() < chin.y()) chin = model.points[i];
+    if (!have_midline || model.points[i].z() > tip.z()) tip = model.points[i];
+    have_midline = true;
   }
   pivot_ = Vec3f(0.0f, chin.y() - p_.pivot_below_chin_m, chin.z() - p_.pivot_behind_chin_m);
   head_weight_.assign(points_.size(), 1.0f);
-  if (p_.neck_twist && have_chin) {
+  if (p_.neck_twist && have_midline) {
     const float y1 = chin.y() - p_.neck_head_below_chin_m, y0 = chin.y() - p_.neck_torso_below_chin_m;
     for (std::size_t j = 0; j < kept.size(); ++j) {
       if (model.region[kept[j]] != FaceRegion::kNeck) continue;
@@ -79,7 +79,7 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
     const float above_tip = points_[j].y() - tip.y();
     if (model.region[kept[j]] == FaceRegion::kNeck) {
       band_[j] = kNeckBand;
-    } else if (have_chin && p_.eye_band_front_m > 0.0f && above_tip > p_.eye_band_above_tip_m[0] && above_tip < p_.eye_band_above_tip_m[1] &&
+    } else if (have_midline && p_.eye_band_front_m > 0.0f && above_tip > p_.eye_band_above_tip_m[0] && above_tip < p_.eye_band_above_tip_m[1] &&
                std::fabs(points_[j].x()) >= p_.eye_band_min_abs_x_m) {
       band_[j] = kEyeBand;
     }

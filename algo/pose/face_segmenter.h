@@ -33,13 +33,14 @@ struct SegmentParams {
                                // subjects, shaped model: erode 0: precision down to 0.965)
   // Measured depth may be band_front_m nearer than the model or band_back_m farther (the
   // generic model is not the person). The front band is wide because the pose fit sits behind
-  // what stands out of the model (HeadPoseParams::near_occluder_m): a prominent nose, up to
-  // ~25 mm in front of the model's on the foreign family (with 15 mm the mask cut them).
+  // what stands out of the model (HeadPoseParams::near_occluder_m): a prominent nose (with
+  // 15 mm the mask cut the foreign family's).
   float band_front_m = 0.030f;
   float band_back_m = 0.030f;
   // Around the eyes the front band is narrow: a glasses frame's rims stand 4-14 mm in front of
   // the skin (more over the eye openings) and, fused, they carry the eye landmarks (issue 14:
-  // 16 of 37 foreign heads wear them, none had its eyes within 3 mm). The eye band: model points
+  // 16 of 37 foreign heads wear them; with the rule alone, trusted but over the limits 9 scans,
+  // with the eye band 5; docs/pose.md "Glasses"). The eye band: model points
   // eye_band_above_tip_m above the model's nose tip, at least eye_band_min_abs_x_m off the
   // midline (the nose's bridge and dorsum stand out of the generic model more than that in
   // front; the eyes, lids and brows do not). 0: no eye band.

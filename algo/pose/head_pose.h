@@ -72,10 +72,10 @@ struct HeadPoseParams {
   // Occluders close to the face, inside the crop (issue 14: a glasses frame, 4-14 mm in front
   // of the skin): a model point whose associated frame point lies more than near_occluder_m
   // nearer the camera is out of the fit and counted hidden. Without it the fit follows the
-  // rims: on the foreign family (37 heads, 16 with glasses) tracking fused as few as 17 of 150
-  // frames (mean 126), with it at least 65 (mean 142). What stands out of the generic model
-  // by more (a prominent nose) is left out the same way, and the face around it holds the
-  // pose. 0: off.
+  // rims: on the foreign family (37 heads, 16 with glasses; docs/pose.md "Glasses") tracking
+  // fused as few as 10 of ~148 frames (mean 127), with it at least 97 (mean 143). What stands
+  // out of the generic model by more (a prominent nose) is left out the same way, and the face
+  // around it holds the pose. 0: off.
   float near_occluder_m = 0.006f;
   // found iff inlier share >= min_inlier_share, rms <= max_rms_m, inliers >= min_inliers and
   // free-space share <= max_free_space_share.
