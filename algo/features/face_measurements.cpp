@@ -162,10 +162,14 @@ Result<AbResult> FaceMeasurer::ab(const SnappedLandmarks& lm, const MeasurementP
   const FaceLandmarks& L = lm.on_surface;
   const double d_eye = (L.left_eye - L.right_eye).norm();
   const double r1 = p.lambda_nose * d_eye, r2 = p.lambda_chin * d_eye;
-  // The candidates lie on the nose sphere's section: all are found only if it is closed.
-  const double boundary = distance_to_boundary(mesh_, topo_, L.nose_tip);
-  if (boundary <= r1) return boundary_error("ab", "sphere around the nose tip", r1, boundary);
+  // The candidates lie on the nose sphere's section, and the lowest on each side is taken (the
+  // paper: below the ear lobes): all of those are found if the section is closed below the nose
+  // tip, i.e. if no boundary below the nose tip's height lies within r1. Above it the section
+  // may leave the scan (the forehead's top on large heads, issue 14: five foreign scans were
+  // refused for a boundary 80-126 mm above the nose tip that AB never reaches).
   const FaceFrame frame = face_frame(L);
+  const double boundary = distance_to_boundary_in_half_space(mesh_, topo_, L.nose_tip, -frame.up);
+  if (boundary <= r1) return boundary_error("ab", "lower half of the sphere around the nose tip", r1, boundary);
   std::array<SurfacePoint, 2> best{};
   std::array<double, 2> best_height{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   for (std::size_t f = 0; f < mesh_.num_faces(); ++f) {

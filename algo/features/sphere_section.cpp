@@ -187,4 +187,28 @@ double distance_to_boundary(const TriMesh& mesh, const MeshTopology& topo, const
   return best;
 }
 
+double distance_to_boundary_in_half_space(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p,
+                                          const Vec3& down_dir) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Edge& e : topo.edges()) {
+    if (e.face_count != 1) continue;
+    const Vec3& a = mesh.vertices[ix(e.v0)];
+    const Vec3 d = mesh.vertices[ix(e.v1)] - a;
+    // s(t) = (a + t d - p) . down_dir >= 0 on [lo, hi] within [0, 1].
+    const double s0 = (a - p).dot(down_dir), ds = d.dot(down_dir);
+    double lo = 0.0, hi = 1.0;
+    if (ds > 0.0) {
+      lo = std::max(lo, -s0 / ds);
+    } else if (ds < 0.0) {
+      hi = std::min(hi, -s0 / ds);
+    } else if (s0 < 0.0) {
+      continue;
+    }
+    if (lo > hi) continue;
+    const double t = std::clamp((p - a).dot(d) / std::max(d.squaredNorm(), 1e-300), lo, hi);
+    best = std::min(best, (a + t * d - p).norm());
+  }
+  return best;
+}
+
 }  // namespace fm

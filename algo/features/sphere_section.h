@@ -26,6 +26,11 @@ double annulus_area(const TriMesh& mesh, const Vec3& center, double r_inner, dou
 // segments); +infinity on a closed mesh.
 double distance_to_boundary(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p);
 
+// The same, over the part of the boundary in the half-space (x - p) . down_dir >= 0 only (the
+// boundary edges clipped to it); down_dir need not be unit. +infinity if none lies there.
+double distance_to_boundary_in_half_space(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p,
+                                          const Vec3& down_dir);
+
 // Per-triangle pieces, exposed for tests. Triangle (a, b, c), sphere (center, radius).
 double triangle_sphere_arc_length(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, double radius);
 double triangle_ball_area(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& center, double radius);

@@ -8,6 +8,8 @@
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
+#include "algo/features/sphere_section.h"
+#include "algo/mesh/mesh_topology.h"
 #include "sim/simple_head.h"
 #include "tests/support/shapes.h"
 
@@ -227,6 +229,64 @@ TEST(FaceMeasurements, RefusesWhenTheSphereReachesTheBoundary) {
   auto g = measurer.morpho_g(*snapped, small, curve);
   ASSERT_FALSE(g.ok());
   EXPECT_NE(g.error().message.find("morpho_g"), std::string::npos);
+}
+
+// The faces of m whose centroid satisfies keep, with the vertices they use.
+template <class Keep>
+TriMesh keep_faces(const TriMesh& m, Keep keep) {
+  TriMesh out;
+  std::vector<VertexId> map(m.vertices.size(), -1);
+  for (const Face& f : m.faces) {
+    const Vec3 c = (m.vertices[static_cast<std::size_t>(f[0])] + m.vertices[static_cast<std::size_t>(f[1])] +
+                    m.vertices[static_cast<std::size_t>(f[2])]) / 3.0;
+    if (!keep(c)) continue;
+    Face g;
+    for (std::size_t k = 0; k < 3; ++k) {
+      VertexId& id = map[static_cast<std::size_t>(f[k])];
+      if (id < 0) {
+        id = static_cast<VertexId>(out.vertices.size());
+        out.vertices.push_back(m.vertices[static_cast<std::size_t>(f[k])]);
+      }
+      g[k] = id;
+    }
+    out.faces.push_back(g);
+  }
+  return out;
+}
+
+// AB takes the lowest meeting points of its spheres: a scan that ends within lambda_nose D_eye
+// of the nose tip above it (the forehead's top on a large head) still measures it, the same as
+// the whole head; one that ends there below the nose tip is refused.
+TEST(FaceMeasurements, AbNeedsTheNoseSphereClosedOnlyBelowTheNoseTip) {
+  const SphereCase& s = sphere_case();
+  const double R = s.R;
+  FaceMeasurer whole(s.mesh);
+  auto snapped = snap_landmarks(s.mesh, s.lm, 0.005);
+  ASSERT_TRUE(snapped.ok());
+  MeasurementParams p;
+  auto full = whole.ab(*snapped, p);
+  ASSERT_TRUE(full.ok()) << full.error().message;
+  const double r1 = p.lambda_nose * (snapped->on_surface.left_eye - snapped->on_surface.right_eye).norm();
+
+  // Cut 40 mm above the nose tip (the eyes are 32 mm above it): 41 mm from the nose tip < r1.
+  const TriMesh top_cut = keep_faces(s.mesh, [](const Vec3& c) { return c.y() < 0.04; });
+  ASSERT_LT(distance_to_boundary(top_cut, MeshTopology(top_cut), s.lm.nose_tip), r1);
+  FaceMeasurer cut(top_cut);
+  auto a = cut.ab(*snapped, p);
+  ASSERT_TRUE(a.ok()) << a.error().message;
+  EXPECT_TRUE(a->below_chin);
+  // The same two points, and the path under the chin is the same surface's.
+  EXPECT_LT((a->points[0] - full->points[0]).norm(), 1e-9);
+  EXPECT_LT((a->points[1] - full->points[1]).norm(), 1e-9);
+  EXPECT_NEAR(a->length_m, full->length_m, 1e-3 * full->length_m);
+
+  // Cut on the subject's left below the nose tip's height, 52 mm from it: refused.
+  const TriMesh side_cut = keep_faces(s.mesh, [R](const Vec3& c) { return !(c.x() > 0.5 * R && c.y() < 0.0); });
+  FaceMeasurer side(side_cut);
+  auto b = side.ab(*snapped, p);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().code, ErrorCode::kBoundaryTooClose);
+  EXPECT_NE(b.error().message.find("ab: the lower half of the sphere"), std::string::npos) << b.error().message;
 }
 
 TEST(FaceMeasurements, LandmarksOffTheSurface) {

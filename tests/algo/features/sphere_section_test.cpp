@@ -45,6 +45,15 @@ TEST(SphereSection, PlaneCirclesAndAnnulusAreExact) {
   const double expected = std::numbers::pi * (r2 * r2 - r1 * r1);
   EXPECT_NEAR(annulus_area(m, center, r1, r2), expected, 1e-9 * expected);
   EXPECT_NEAR(distance_to_boundary(m, topo, Vec3::Zero()), 0.12, 0.002);
+  // Below a point 50 mm above the centre, the nearest boundary point is where the circle
+  // crosses y = 50 mm: sqrt(120^2 - 50^2) = 109.1 mm away (the whole boundary: 70 mm, above).
+  const Vec3 p(0.0, 0.05, 0.0);
+  const double below = std::sqrt(0.12 * 0.12 - 0.05 * 0.05);
+  EXPECT_NEAR(distance_to_boundary(m, topo, p), 0.07, 0.002);
+  EXPECT_NEAR(distance_to_boundary_in_half_space(m, topo, p, Vec3(0, -1, 0)), below, 0.002);
+  EXPECT_NEAR(distance_to_boundary_in_half_space(m, topo, p, Vec3(0, -3, 0)), below, 0.002);  // any length
+  EXPECT_NEAR(distance_to_boundary_in_half_space(m, topo, p, Vec3(0, 1, 0)), 0.07, 0.002);
+  EXPECT_TRUE(std::isinf(distance_to_boundary_in_half_space(m, topo, Vec3(0, 0.2, 0), Vec3(0, 1, 0))));
 }
 
 TEST(SphereSection, SphereSectionsMatchTheAnalyticCurve) {
