@@ -92,6 +92,8 @@ struct Row {
   double ipd_true_mm = kNaN, ipd_scan_mm = kNaN, fit_rms_mm = kNaN, inlier_share = kNaN, fit_ms = kNaN;
   double shape_sd = kNaN;
   int modes_at_limit = -1;
+  std::array<double, 2> eye_dome_mm{kNaN, kNaN};  // ShapeFit::eye_dome_m (0: no dome found)
+  double eye_bridge_mm = kNaN;
   std::array<double, 4> confidence{kNaN, kNaN, kNaN, kNaN};
   std::array<double, 4> truth{kNaN, kNaN, kNaN, kNaN}, scan{kNaN, kNaN, kNaN, kNaN}, scan_true_lm{kNaN, kNaN, kNaN, kNaN};
   bool measured = false, measured_true_lm = false;
@@ -234,6 +236,8 @@ Result<Row> run_subject(const StudyOptions& o, const ReplayOptions& replay, cons
   r.confidence = fit.confidence;
   r.shape_sd = fit.shape_sd;
   r.modes_at_limit = fit.modes_at_limit;
+  r.eye_dome_mm = {fit.eye_dome_m[0] * 1e3, fit.eye_dome_m[1] * 1e3};
+  r.eye_bridge_mm = fit.eye_bridge_m * 1e3;
   const FaceLandmarks& a = fit.on_target;
   r.has_landmarks = true;
   r.ipd_scan_mm = (a.left_eye - a.right_eye).norm() * 1e3;
@@ -261,6 +265,7 @@ std::string csv_header() {
   for (const char* l : kLandmarks) h += std::string(",err_") + l + "_mm";
   h += ",ipd_true_mm,ipd_scan_mm,ipd_err_mm,fit_ms,fit_rms_mm,inlier_share,shape_sd,modes_at_limit";
   for (const char* l : kLandmarks) h += std::string(",conf_") + l;
+  h += ",eye_dome_left_mm,eye_dome_right_mm,eye_bridge_mm";
   h += ",trusted,ab_trusted";
   for (const char* m : kMeasures) h += std::string(",") + m + "_true," + m + "_scan," + m + "_scan_truelm";
   h += ",ab_lowest_below_chin_true_mm,ab_lowest_below_chin_scan_mm,ab_lowest_below_chin_truelm_mm,head,reasons\n";
@@ -275,6 +280,7 @@ std::string csv_row(const Row& r) {
   s += "," + num(r.fit_ms, "%.1f") + "," + num(r.fit_rms_mm, "%.3f") + "," + num(r.inlier_share, "%.3f") + "," +
        num(r.shape_sd, "%.3f") + "," + (r.modes_at_limit >= 0 ? std::to_string(r.modes_at_limit) : std::string("NA"));
   for (double c : r.confidence) s += "," + num(c, "%.3f");
+  s += "," + num(r.eye_dome_mm[0], "%.3f") + "," + num(r.eye_dome_mm[1], "%.3f") + "," + num(r.eye_bridge_mm, "%.2f");
   s += std::string(",") + (r.trusted ? "1" : "0") + "," + (r.ab_trusted ? "1" : "0");
   for (std::size_t k = 0; k < 4; ++k) s += "," + num(r.truth[k], "%.6f") + "," + num(r.scan[k], "%.6f") + "," + num(r.scan_true_lm[k], "%.6f");
   s += "," + num(r.ab_lowest_true_mm, "%.2f") + "," + num(r.ab_lowest_scan_mm, "%.2f") + "," + num(r.ab_lowest_truelm_mm, "%.2f");
