@@ -69,7 +69,11 @@ struct ScanConfig {
   int max_frames = 600;                                   // frames one scan may push (records, timings)
   recon::ReconstructorConfig recon;                       // its intrinsics/encoding are set from above
   pose::HeadTrackerConfig tracker;                        // likewise
-  PoissonConfig poisson;
+  // 2.2 mm cells for every scan (up to 144 x 2.2 = 317 mm of padded box, the face and neck of
+  // the largest heads; a larger box gets larger cells): the surface's detail no longer follows
+  // the scan's extent (issue 14: with 128 cells over the box the cell ran 2.12-2.45 mm).
+  // Measured on both families (docs/pose.md, the end): foreign trusted noses 1.56 -> 1.32 mm.
+  PoissonConfig poisson{.max_resolution = 144, .cell_m = 0.0022};
   TrimParams trim;
   SmoothParams smooth;
   ssm::FitParams fit;

@@ -77,7 +77,7 @@ PoissonReconstructor::PoissonReconstructor(const PoissonConfig& config) : cfg_(c
   const std::int32_t m = 1 << (cfg_.levels - 1);
   FM_ASSERT(cfg_.max_resolution % m == 0 && cfg_.max_resolution / m >= 4,
             "PoissonConfig: max_resolution must be a multiple of 2^(levels-1), coarsest >= 4 cells");
-  FM_ASSERT(cfg_.padding >= 0.0 && cfg_.screening_weight >= 0.0 && cfg_.cg_iterations >= 1 &&
+  FM_ASSERT(cfg_.padding >= 0.0 && cfg_.cell_m >= 0.0 && cfg_.screening_weight >= 0.0 && cfg_.cg_iterations >= 1 &&
                 cfg_.cg_tolerance > 0.0 && cfg_.density_radius_cells > 0.0,
             "PoissonConfig: out of range");
   levels_.resize(ix(cfg_.levels));
@@ -128,7 +128,7 @@ void PoissonReconstructor::setup_grid() {
   const Vec3 ext = hi - lo;
   const double pad = cfg_.padding * ext.maxCoeff();
   const double side = ext.maxCoeff() + 2.0 * pad;
-  const double h = std::max(side, 1e-6) / cfg_.max_resolution;
+  const double h = std::max(std::max(side, 1e-6) / cfg_.max_resolution, cfg_.cell_m);
   const std::int32_t m = 1 << (cfg_.levels - 1);
   std::array<std::int32_t, 3> cells{};
   for (int a = 0; a < 3; ++a) {

@@ -16,7 +16,10 @@
 // Grid: cubic cells; the longest side of the bounding box (plus `padding` on each side) gets
 // max_resolution cells, the other sides as many cells as they need (rounded up to a multiple of
 // 2^(levels-1)), so the grid adapts to the box (a face scan at 128: about 89 x 129 x 73 nodes,
-// 2.5 mm cells). Memory: 5 floats per node and level, reserved by the constructor for the worst
+// 2.5 mm cells). With cell_m > 0 the cells are cell_m, fewer on a smaller box, and larger only
+// if the box needs more than max_resolution of them: the surface's detail then does not depend
+// on how much the scan covers (issue 14: the finest cell ran 2.12-2.45 mm with the box, and a
+// 7 % coarser one moved a foreign face's eyes 12 mm). Memory: 5 floats per node and level, reserved by the constructor for the worst
 // case (max_resolution + 1)^3 (128: about 48 MB of address space; the right-hand side lives in r until
 // the solve starts, so b needs no array of its own) plus about 100 bytes per point
 // for max_points; only the nodes of the actual grid are touched, so the resident memory is what
@@ -39,6 +42,7 @@ namespace fm {
 
 struct PoissonConfig {
   std::int32_t max_resolution = 128;  // cells along the longest padded side (multiple of 2^(levels-1))
+  double cell_m = 0.0;                // > 0: the finest cell (at most max_resolution of them per side)
   std::int32_t levels = 4;            // nested grids of the cascadic solver (1..6)
   double padding = 0.08;              // fraction of the longest side added on every side
   double screening_weight = 4.0;      // alpha (SSPR's default 4)
