@@ -19,8 +19,9 @@
 // 2.5 mm cells). With cell_m > 0 the cells are cell_m, fewer on a smaller box, and larger only
 // if the box needs more than max_resolution of them: the surface's detail then does not depend
 // on how much the scan covers (issue 14: the finest cell ran 2.12-2.45 mm with the box, and a
-// 7 % coarser one moved a foreign face's eyes 12 mm). Memory: 5 floats per node and level, reserved by the constructor for the worst
-// case (max_resolution + 1)^3 (128: about 48 MB of address space; the right-hand side lives in r until
+// 7 % coarser one moved a foreign face's eyes 12 mm). Memory: 5 floats per node and level,
+// reserved by the constructor for the worst case (max_resolution + 1)^3 (128: about 49 MB of
+// address space, 144 -- the scan's -- 70 MB; the right-hand side lives in r until
 // the solve starts, so b needs no array of its own) plus about 100 bytes per point
 // for max_points; only the nodes of the actual grid are touched, so the resident memory is what
 // the largest grid so far used (a face at 128: about 19 MB; 23 before b shared r).
