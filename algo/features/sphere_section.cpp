@@ -176,15 +176,7 @@ double annulus_area(const TriMesh& mesh, const Vec3& center, double r_inner, dou
 }
 
 double distance_to_boundary(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p) {
-  double best = std::numeric_limits<double>::infinity();
-  for (const Edge& e : topo.edges()) {
-    if (e.face_count != 1) continue;
-    const Vec3& a = mesh.vertices[ix(e.v0)];
-    const Vec3 d = mesh.vertices[ix(e.v1)] - a;
-    const double t = std::clamp((p - a).dot(d) / std::max(d.squaredNorm(), 1e-300), 0.0, 1.0);
-    best = std::min(best, (a + t * d - p).norm());
-  }
-  return best;
+  return distance_to_boundary_in_half_space(mesh, topo, p, Vec3::Zero());  // no clipping
 }
 
 double distance_to_boundary_in_half_space(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p,

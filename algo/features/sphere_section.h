@@ -27,7 +27,8 @@ double annulus_area(const TriMesh& mesh, const Vec3& center, double r_inner, dou
 double distance_to_boundary(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p);
 
 // The same, over the part of the boundary in the half-space (x - p) . down_dir >= 0 only (the
-// boundary edges clipped to it); down_dir need not be unit. +infinity if none lies there.
+// boundary edges clipped to it); down_dir need not be unit, and zero keeps the whole boundary.
+// +infinity if none lies there.
 double distance_to_boundary_in_half_space(const TriMesh& mesh, const MeshTopology& topo, const Vec3& p,
                                           const Vec3& down_dir);
 
