@@ -29,8 +29,12 @@ option(FM_UNITY_BUILD "Compile the CLI, the daemon's library, the algorithm libr
 # share names). A file's helpers live in an anonymous namespace inside a namespace of its own,
 # so that batches do not collide. -DFM_UNITY_BUILD=OFF while editing: one object per file.
 function(fm_unity target)
+  cmake_parse_arguments(U "" "BATCH" "" ${ARGN})
+  if(NOT U_BATCH)
+    set(U_BATCH 8)
+  endif()
   if(FM_UNITY_BUILD)
-    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${U_BATCH})
   endif()
 endfunction()
 

@@ -4,7 +4,7 @@ add_library(fm_tools_lib STATIC cmd_features.cpp cmd_demo.cpp measurement_report
   cmd_simulate.cpp cmd_head.cpp head_options.cpp cmd_reconstruct.cpp cmd_compare.cpp pipeline_steps.cpp
   cmd_ssm.cpp cmd_scan.cpp cmd_landmark_study.cpp cmd_pose.cpp pose_steps.cpp cmd_pose_model.cpp cmd_calibrate.cpp)
 target_include_directories(fm_tools_lib PUBLIC ${PROJECT_SOURCE_DIR})
-fm_unity(fm_tools_lib)
+fm_unity(fm_tools_lib BATCH 32)
 target_link_libraries(fm_tools_lib
   PUBLIC fm_scan fm_algo_features fm_algo_stats fm_storage_files fm_sim fm_drv_depth fm_algo_recon fm_algo_surface fm_algo_ssm fm_algo_pose fm_algo_calib nlohmann_json::nlohmann_json CLI11::CLI11
   PRIVATE fm_warnings)
