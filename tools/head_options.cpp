@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include <CLI/CLI.hpp>
+
 #include "algo/mesh/mesh_checks.h"
 #include "sim/foreign_head.h"
 #include "sim/head_generator.h"

@@ -5,12 +5,14 @@
 #include <cstdint>
 #include <string>
 
-#include <CLI/CLI.hpp>
-
 #include "algo/core/result.h"
 #include "algo/mesh/tri_mesh.h"
 #include "sim/acquisition.h"
 #include "sim/kinect_simulator.h"
+
+namespace CLI {
+class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
+}
 
 namespace fm::tools {
 

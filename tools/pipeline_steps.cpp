@@ -15,6 +15,8 @@
 
 #include <Eigen/Geometry>
 
+#include <CLI/CLI.hpp>
+
 #include "algo/pose/pose_angles.h"
 #include "drivers/depth/fakenect_recording.h"
 #include "sim/calibration_board.h"

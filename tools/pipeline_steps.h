@@ -11,7 +11,6 @@
 
 #include <Eigen/Geometry>
 
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "algo/core/result.h"
@@ -23,6 +22,10 @@
 #include "sim/acquisition.h"
 #include "sim/calibration_board.h"
 #include "tools/head_options.h"
+
+namespace CLI {
+class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
+}
 
 namespace fm::tools {
 

@@ -10,6 +10,8 @@
 #include <numbers>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "algo/pose/head_tracker.h"
 #include "algo/recon/preprocess.h"
 #include "drivers/depth/fakenect_recording.h"

@@ -7,7 +7,6 @@
 #include <optional>
 #include <string>
 
-#include <CLI/CLI.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +14,10 @@
 #include "algo/pose/face_model.h"
 #include "algo/ssm/shape_model.h"
 #include "drivers/depth/fakenect_recording.h"
+
+namespace CLI {
+class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
+}
 
 namespace fm::tools {
 
