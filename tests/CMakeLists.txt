@@ -1,9 +1,20 @@
 
+# fm_test_code(<target>): the code of a test-only target (the suites, the harnesses, the
+# campaigns) compiles at -O1 in every build. The work the suites test runs in the product's
+# libraries, at the build's level (-O3 Release, -O2 under the sanitizers); what the suites' own
+# units hold is GoogleTest's macros, fixtures that cut and perturb meshes, and comparisons,
+# which compile slower at -O3 than they run. The libraries, the benchmarks and fm_test_support
+# (analytic shapes) keep the build's level.
+function(fm_test_code target)
+  target_compile_options(${target} PRIVATE -O1)
+endfunction()
+
 # Test support: analytic shapes and helpers shared by every suite.
 add_library(fm_test_support support/shapes.cpp)
 target_link_libraries(fm_test_support PUBLIC fm_algo_mesh PRIVATE fm_warnings)
 # .oni files written by OpenNI2's Recorder from its DummyDevice (the OpenNI2 and daemon suites).
 add_library(fm_test_oni support/oni_recording.cpp)
+fm_test_code(fm_test_oni)
 target_link_libraries(fm_test_oni PRIVATE fm_drv_depth PkgConfig::OPENNI2 GTest::gtest fm_warnings)
 
 find_program(BASH bash REQUIRED)
@@ -27,6 +38,7 @@ function(fm_add_test name)
   cmake_parse_arguments(T "" "NO_QEMU;QEMU_SKIP;QEMU_SKIP_WHY" "SOURCES;LIBS;LABELS;SPLIT" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   fm_unity(${name})
+  fm_test_code(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} fm_test_support GTest::gtest GTest::gtest_main fm_warnings)
   set(args --gtest_brief=1)
   if(DEFINED T_QEMU_SKIP)
@@ -74,9 +86,12 @@ endfunction()
 
 # The files that replace the global operator new (to count allocations) stay out of the unity
 # batches: beside other code g++ would see their malloc-based new meet the callers' deletes.
+# At -O1 (fm_test_code) g++ 12 still pairs the replaced operator delete's free() with the
+# new-expressions it inlines (-Wmismatched-new-delete) inside the file itself: the replacement
+# is the whole point there, so the warning is off for these files only.
 set_source_files_properties(algo/recon/reconstructor_test.cpp algo/pose/pose_test.cpp
   algo/surface/poisson_allocation_test.cpp sim/session_allocation_test.cpp scan/scan_session_test.cpp
-  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON COMPILE_OPTIONS -Wno-mismatched-new-delete)
 
 # fm_no_qemu(<test> NO_QEMU "reason"): the same for a plain add_test() test.
 function(fm_no_qemu test)
@@ -230,6 +245,7 @@ if(FM_BUILD_DAEMON)
     # The harness (the daemon as a child, clients, the notify listener, the recordings), shared
     # by the e2e suite and the kill campaign.
     add_library(fm_test_daemon_harness STATIC daemon/daemon_harness.cpp)
+    fm_test_code(fm_test_daemon_harness)
     target_link_libraries(fm_test_daemon_harness PUBLIC fm_tools_lib nlohmann_json::nlohmann_json PRIVATE fm_warnings)
     target_compile_definitions(fm_test_daemon_harness PRIVATE
       FM_FACEMORPHD="$<TARGET_FILE:facemorphd>" FM_EMULATOR="${FM_EMULATOR_LIST}")
@@ -253,6 +269,7 @@ if(FM_BUILD_DAEMON)
     # The kill -9 campaign (issue 20 section 1, tests/daemon/kill_campaign.cpp): its short form
     # here (8 kills), the long one in `make kill-campaign`.
     add_executable(fm_kill_campaign daemon/kill_campaign.cpp)
+    fm_test_code(fm_kill_campaign)
     target_link_libraries(fm_kill_campaign PRIVATE fm_test_daemon_harness fm_storage SQLite::SQLite3 fm_warnings)
     target_compile_definitions(fm_kill_campaign PRIVATE
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
@@ -263,6 +280,7 @@ if(FM_BUILD_DAEMON)
     # The load and hostile-client campaign (section 4, tests/daemon/load_campaign.cpp): short
     # here (4 clients, one scan, 500 connections), `make load-campaign` the long one.
     add_executable(fm_load_campaign daemon/load_campaign.cpp)
+    fm_test_code(fm_load_campaign)
     target_link_libraries(fm_load_campaign PRIVATE fm_test_daemon_harness fm_warnings Threads::Threads)
     target_compile_definitions(fm_load_campaign PRIVATE
       FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm"
@@ -321,6 +339,7 @@ fm_add_test(fm_test_leds
 # The gpiod backend on a gpio-sim chip: root, configfs and the gpio-sim module (the board or a
 # CI VM). Skipped (exit 77) where /sys/kernel/config/gpio-sim is absent, as on the build machines.
 add_executable(fm_test_leds_gpio_sim drivers/leds/gpiod_leds_sim_test.cpp)
+fm_test_code(fm_test_leds_gpio_sim)
 target_link_libraries(fm_test_leds_gpio_sim PRIVATE fm_drv_leds PkgConfig::GPIOD GTest::gtest fm_warnings)
 add_test(NAME fm_test_leds_gpio_sim COMMAND fm_test_leds_gpio_sim --gtest_brief=1)
 set_tests_properties(fm_test_leds_gpio_sim PROPERTIES LABELS "drivers;hw-sim" SKIP_RETURN_CODE 77)
