@@ -132,8 +132,8 @@ fm_add_test(fm_test_sim
           sim/session_clutter_test.cpp sim/session_allocation_test.cpp sim/implicit_mesher_test.cpp
           sim/session_extras_test.cpp
   LIBS fm_sim fm_algo_mesh fm_algo_features LABELS sim
-  QEMU_SKIP "HeadGenerator.FatteningSeriesGrowsEveryMeasurement:HeadGenerator.TopologyIsTheSameForEveryone:SessionRenderer.RoomFramesAllocateNothing"
-  QEMU_SKIP_WHY "ten and twelve more heads of the arithmetic the other generator tests run on aarch64; the topology is integer; allocation counts do not depend on the CPU (11 s under qemu)")
+  QEMU_SKIP "HeadGenerator.FatteningSeriesGrowsEveryMeasurement:HeadGenerator.TopologyIsTheSameForEveryone:HeadGenerator.IsACleanFaceMeshWithoutFoldsOrSlivers:SessionClutter.RoomIsDeterministicAndHairDropsOut:SessionRenderer.RoomFramesAllocateNothing"
+  QEMU_SKIP_WHY "ten and twelve more heads of the arithmetic the other generator tests run on aarch64; the topology and the mesh checks' verdicts on every subject are the generator's, the room rendered twice the renderer's (DefaultSessionIsUnchanged checks its bytes on aarch64); allocation counts do not depend on the CPU (41 s under qemu)")
 # Two 60k-vertex foreign heads (some millions of field evaluations: ~3 s here, minutes under
 # qemu); plain double arithmetic and seeded std::mt19937, nothing that differs on aarch64.
 fm_add_test(fm_test_sim_foreign
