@@ -22,6 +22,7 @@ include(test_costs.cmake)
 
 # fm_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [NO_QEMU "reason"]
 #             [QEMU_SKIP "Suite.Test:Suite.Other" QEMU_SKIP_WHY "reason"]
+#             [SANITIZE_SKIP "Suite.Test:Suite.Other" SANITIZE_SKIP_WHY "reason"]
 #             [SPLIT <part-a> <part-b> "Suite.Test:Suite.Other*"])
 # One executable per suite and one ctest test per executable: a suite builds its shared
 # fixtures (generated heads, sphere meshes) once, which matters under ASan and qemu-aarch64
@@ -29,13 +30,16 @@ include(test_costs.cmake)
 # QEMU_SKIP leaves the named tests out of the emulated run only (their reason is required): tests
 # that repeat, over more heads or frames, arithmetic another test of the suite already runs there,
 # or that check what does not depend on the CPU (allocation counts).
+# SANITIZE_SKIP does the same in the ASan + UBSan build, for tests that repeat over more heads
+# a path that another test run under the sanitizers already takes (the sanitizers look for
+# faults on a path; the accuracy over many heads is asserted by the host run).
 # NO_QEMU keeps the suite out of the emulated aarch64 run (label no-qemu, toolchain/README.md);
 # the reason is required. SPLIT runs a long suite as two ctest tests, <name>.<part-a> (the tests
 # the filter selects) and <name>.<part-b> (all the others), so that ctest -j2 puts both cores on
 # it; every test of the suite runs in exactly one of them. The ctest COST of each test is in
 # tests/test_costs.cmake (measured seconds of the build at hand, longest started first).
 function(fm_add_test name)
-  cmake_parse_arguments(T "" "NO_QEMU;QEMU_SKIP;QEMU_SKIP_WHY" "SOURCES;LIBS;LABELS;SPLIT" ${ARGN})
+  cmake_parse_arguments(T "" "NO_QEMU;QEMU_SKIP;QEMU_SKIP_WHY;SANITIZE_SKIP;SANITIZE_SKIP_WHY" "SOURCES;LIBS;LABELS;SPLIT" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   fm_unity(${name})
   fm_test_code(${name})
@@ -50,6 +54,17 @@ function(fm_add_test name)
     endif()
     if(CMAKE_CROSSCOMPILING)
       list(APPEND args --gtest_filter=-${T_QEMU_SKIP})
+    endif()
+  endif()
+  if(DEFINED T_SANITIZE_SKIP)
+    if(NOT T_SANITIZE_SKIP_WHY)
+      message(FATAL_ERROR "fm_add_test(${name}): SANITIZE_SKIP needs its reason (SANITIZE_SKIP_WHY)")
+    endif()
+    if(DEFINED T_SPLIT)
+      message(FATAL_ERROR "fm_add_test(${name}): SPLIT and SANITIZE_SKIP both set the gtest filter")
+    endif()
+    if(FM_SANITIZE)
+      list(APPEND args --gtest_filter=-${T_SANITIZE_SKIP})
     endif()
   endif()
   if(DEFINED T_SPLIT)
@@ -210,7 +225,9 @@ fm_add_test(fm_test_ssm
   SOURCES algo/ssm/shape_model_test.cpp algo/ssm/fit_shape_model_test.cpp algo/ssm/fit_trust_test.cpp algo/ssm/ssm_fixtures.cpp
   LIBS fm_algo_ssm fm_storage_files fm_sim LABELS algo
   QEMU_SKIP "FitShapeModel.LabelsHeldOutPartialNoisyHeadsInUnknownPose:FitShapeModel.FindsTheEyesOfForeignHeadsOnTheirOwnGeometry"
-  QEMU_SKIP_WHY "five held-out fits of the arithmetic LabelsARemeshedHeadOfAnotherTopology runs on aarch64; four foreign heads of the generator fm_test_sim_foreign checks on the host")
+  QEMU_SKIP_WHY "five held-out fits of the arithmetic LabelsARemeshedHeadOfAnotherTopology runs on aarch64; four foreign heads of the generator fm_test_sim_foreign checks on the host"
+  SANITIZE_SKIP "FitShapeModel.LabelsHeldOutPartialNoisyHeadsInUnknownPose:FitShapeModel.FindsTheEyesOfForeignHeadsOnTheirOwnGeometry"
+  SANITIZE_SKIP_WHY "six held-out and six foreign heads generated and fitted (96 s under ASan): the fit runs there on three heads in LabelsARemeshedHeadOfAnotherTopology, the foreign heads' eye domes, refinement and refusal in cli.landmarks (two foreign heads)")
 target_compile_definitions(fm_test_ssm PRIVATE FM_SHAPE_MODEL_FILE="${PROJECT_SOURCE_DIR}/data/ssm/face_model.fmssm")
 
 fm_add_test(fm_test_pose
