@@ -6,9 +6,15 @@ BUILD_DIR  ?= build/host
 ASAN_DIR   ?= build/asan
 CMAKE_ARGS ?=
 
-HOST_PKGS := cmake g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
+HOST_PKGS := cmake ninja-build g++ make pkg-config libeigen3-dev nlohmann-json3-dev libcli11-dev \
              libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libfreenect-dev libfreenect-bin \
              libopenni2-dev libusb-1.0-0-dev libsqlite3-dev libgpiod-dev systemd
+
+# Ninja, not make, builds every tree (CMake reads CMAKE_GENERATOR for a new tree; an existing one
+# keeps the generator it was made with): it compiles a target's units while the libraries it
+# links are still building, where make's per-target order leaves a core idle behind the long
+# units (the CLI's, the shape model's), and it spends less time in the build tool itself.
+export CMAKE_GENERATOR ?= Ninja
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 

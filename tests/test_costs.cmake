@@ -7,14 +7,16 @@
 # Measured 2026-12-24: host and qemu at the 03:15 rehearsal (quiet machine), ASan at 05:20 on
 # the build without UBSan's null and alignment checks on the numeric code (CMakeLists.txt; the
 # suites that scan and fit ran 1.5-2x faster); fm_test_ssm, cli.landmarks and fm_test_sim_foreign
-# at the 09:24 rehearsal (issue 14: more foreign heads, three starts of the fit). Update them when a test's time changes much:
+# at the 09:24 rehearsal (issue 14: more foreign heads, three starts of the fit); fm_test_ssm under
+# ASan (SANITIZE_SKIP) and fm_test_sim under qemu (QEMU_SKIP) at the 2026-12-25 01:29 rehearsal.
+# Update them when a test's time changes much:
 # `ctest -j2` prints each test's seconds.
 #
 #  test                          host  ASan  qemu
 set(FM_TEST_COSTS
   fm_test_daemon_e2e.replay        36   104     0
   fm_test_daemon_e2e.sensors       31   100     0
-  fm_test_ssm                      21   107    58
+  fm_test_ssm                      21    10    58
   cli.landmarks                    23   121     0
   daemon.kill_campaign             13    91     0
   cli.record_scan                  20    62     0
@@ -25,7 +27,7 @@ set(FM_TEST_COSTS
   cli.facemorphctl                  6    20     0
   fm_test_scan                      4    16    56
   fm_test_sim_foreign               8    33     0
-  fm_test_sim                       5    14    88
+  fm_test_sim                       5    14    75
   fm_test_pose                      5    12    36
   fm_test_recon                     3    12    53
   cli.pose                          4    12     0
