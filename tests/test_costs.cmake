@@ -26,7 +26,7 @@ set(FM_TEST_COSTS
   cli.simulate                     14    24     0
   cli.facemorphctl                  6    20     0
   fm_test_scan                      4    16    56
-  fm_test_sim_foreign               8    33     0
+  fm_test_sim_foreign               8    18     0
   fm_test_sim                       5    14    75
   fm_test_pose                      5    12    36
   fm_test_recon                     3    12    53
