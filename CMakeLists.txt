@@ -105,7 +105,8 @@ endif()
 # the store, the protocol, the daemon, the drivers, the LEDs, the CLI, statistics, and the
 # suites that drive them rather than compute), -O1 compiles about a third faster under ASan
 # for the same checks: ASan and UBSan instrument every access and operation at -O1 as at -O2.
-# algo/ (but stats), sim/ and scan/, and the suites that build meshes and heads, stay at -O2.
+# algo/ (but stats), sim/ and scan/ stay at -O2. (The suites' own code compiles at -O1 in every
+# build, tests/CMakeLists.txt fm_test_code; the test targets are listed here for UBSan's checks.)
 # Measured 2026-12-23 (machine loaded): these 59 units 553 s of CPU instead of 859 s
 # (algo/stats/cfa_fit.cpp 34 s instead of 50 s), the whole ASan build 1462 s of CPU at -O2.
 # The same targets take UBSan's null and alignment checks back (see the top of this file).

@@ -9,10 +9,7 @@
 #include "algo/mesh/tri_mesh.h"
 #include "sim/acquisition.h"
 #include "sim/kinect_simulator.h"
-
-namespace CLI {
-class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
-}
+#include "tools/cli_fwd.h"
 
 namespace fm::tools {
 

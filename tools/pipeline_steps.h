@@ -21,11 +21,8 @@
 #include "scan/scan_session.h"
 #include "sim/acquisition.h"
 #include "sim/calibration_board.h"
+#include "tools/cli_fwd.h"
 #include "tools/head_options.h"
-
-namespace CLI {
-class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
-}
 
 namespace fm::tools {
 

@@ -7,17 +7,13 @@
 #include <optional>
 #include <string>
 
-
 #include <nlohmann/json.hpp>
 
 #include "algo/core/result.h"
 #include "algo/pose/face_model.h"
 #include "algo/ssm/shape_model.h"
 #include "drivers/depth/fakenect_recording.h"
-
-namespace CLI {
-class App;  // <CLI/CLI.hpp> (4 s of compile at -O2) only in the units that build options
-}
+#include "tools/cli_fwd.h"
 
 namespace fm::tools {
 
