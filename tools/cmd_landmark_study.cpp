@@ -19,7 +19,9 @@
 // ICC(2,1) of the four normalised measurements (trusted scans -- for AB those whose AB is
 // trusted too --, all measured scans, and the
 // true landmarks carried over to the scans: the reconstruction's own share), the bias of each
-// measurement on the scan with the true landmarks, and where the AB path runs.
+// measurement on the scan with the true landmarks, where the AB path runs, and where each scan's
+// eyes came from (found on the scan's geometry, or the model's rows alone) with the IPD error of
+// each kind.
 // The default seeds (1..) are disjoint from the models' training seeds (100000.., 200000..).
 #include <cmath>
 #include <cstdio>
@@ -94,6 +96,7 @@ struct Row {
   int modes_at_limit = -1;
   std::array<double, 2> eye_dome_mm{kNaN, kNaN};  // ShapeFit::eye_dome_m (0: no dome found)
   double eye_bridge_mm = kNaN;
+  bool eyes_on_geometry = false;  // both eyes found on the scan's geometry (else: the model's rows)
   std::array<double, 4> confidence{kNaN, kNaN, kNaN, kNaN};
   std::array<double, 4> truth{kNaN, kNaN, kNaN, kNaN}, scan{kNaN, kNaN, kNaN, kNaN}, scan_true_lm{kNaN, kNaN, kNaN, kNaN};
   bool measured = false, measured_true_lm = false;
@@ -238,6 +241,7 @@ Result<Row> run_subject(const StudyOptions& o, const ReplayOptions& replay, cons
   r.modes_at_limit = fit.modes_at_limit;
   r.eye_dome_mm = {fit.eye_dome_m[0] * 1e3, fit.eye_dome_m[1] * 1e3};
   r.eye_bridge_mm = fit.eye_bridge_m * 1e3;
+  r.eyes_on_geometry = fit.on_geometry[0] && fit.on_geometry[1];
   const FaceLandmarks& a = fit.on_target;
   r.has_landmarks = true;
   r.ipd_scan_mm = (a.left_eye - a.right_eye).norm() * 1e3;
@@ -375,6 +379,24 @@ nlohmann::ordered_json summary(const std::vector<Row>& rows) {
     }
     e["ipd_abs"] = mean_max(ipd);
     j[only_trusted ? "error_mm_trusted" : "error_mm"] = e;
+  }
+  // Where the eyes came from: found on the scan's geometry (the eyes' domes), or the shape
+  // model's rows alone -- which on a face whose eyes the surface does not show place them
+  // wherever the fitted shape puts them, with nothing in the fit's quality to tell (issue 14).
+  {
+    int on_geometry = 0, from_model = 0, trusted_from_model = 0;
+    std::vector<double> ipd_geometry, ipd_model;
+    for (const Row& r : rows) {
+      if (!r.has_landmarks) continue;
+      (r.eyes_on_geometry ? on_geometry : from_model) += 1;
+      trusted_from_model += r.trusted && !r.eyes_on_geometry;
+      (r.eyes_on_geometry ? ipd_geometry : ipd_model).push_back(std::abs(r.ipd_scan_mm - r.ipd_true_mm));
+    }
+    j["eyes"] = {{"on_geometry", on_geometry},
+                 {"from_model", from_model},
+                 {"trusted_from_model", trusted_from_model},
+                 {"ipd_abs_mm_on_geometry", mean_max(ipd_geometry)},
+                 {"ipd_abs_mm_from_model", mean_max(ipd_model)}};
   }
   j["confusion"] = confusion(rows, 1.0);
   j["confusion_gross"] = confusion(rows, 2.0);

@@ -67,5 +67,9 @@ head -n 1 "$work/study.csv" | grep -q ',head,reasons$' && ok "study: a head colu
 grep '^foreign,39,' "$work/study.csv" | grep -q ',foreign head (seed 39  [mf]  fat [0-9.]*  size [0-9.]*  cell [0-9.]* mm; nose [a-z]*  chin [a-z]*  eyes ' \
   && ok "study: subject 39's features" || bad "study: subject 39's head: $(grep '^foreign,39,' "$work/study.csv" | tail -c 300)"
 grep -q '"subjects": 2,' "$work/study.json" && ok "study: summary of 2 subjects" || bad "study: summary $(head -c 300 "$work/study.json")"
+# Where each scan's eyes came from (the scan's geometry or the model's rows): every scan with
+# landmarks counts once (here none: 10 frames fuse no head).
+grep -q '"eyes": {' "$work/study.json" && grep -q '"on_geometry": 0,' "$work/study.json" && grep -q '"from_model": 0,' "$work/study.json" \
+  && ok "study: where the eyes came from" || bad "study: no eyes block in $(head -c 600 "$work/study.json")"
 
 finish
