@@ -215,7 +215,7 @@ ScanVerdict ScanSession::label_and_measure() {
   const FrameSummary frames = frame_summary();
   if (auto d = fused_doubt(frames.fused, frames.frames_with_head_span, cfg_.trust); !d.empty()) v.reasons.push_back(std::move(d));
   const auto t_fit = Clock::now();
-  auto fit = ssm::fit_shape_model(*models_.shape, mesh_, cfg_.fit);
+  auto fit = fit_landmarks(*models_.shape, mesh_, cfg_.fit, cfg_.trust);
   v.fit_ms = ms_since(t_fit);
   if (fit) {
     const auto d = fit_doubts(*fit, cfg_.trust);

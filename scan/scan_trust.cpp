@@ -10,6 +10,13 @@ std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits&
   return out;
 }
 
+Result<ssm::ShapeFit> fit_landmarks(const ssm::ShapeModel& model, const TriMesh& mesh, const ssm::FitParams& params,
+                                    const TrustLimits& limits) {
+  auto fits = ssm::fit_shape_model_starts(model, mesh, params);
+  if (!fits) return std::move(fits).error();
+  return std::move((*fits)[ssm::choose_start(*fits, limits)]);
+}
+
 std::string fused_doubt(int fused, int frames, const TrustLimits& limits) {
   if (fused >= limits.min_fused_share * frames) return {};
   return "only " + std::to_string(fused) + " of " + std::to_string(frames) + " frames were fused";

@@ -20,6 +20,12 @@ struct TrustLimits : ssm::TrustLimits {
 // Reasons not to trust the fit (empty = trusted), one short phrase each: ssm::assess_fit's.
 std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits& limits = {});
 
+// The landmark fit the scan uses: every fitted start of the shape model fit
+// (ssm::fit_shape_model_starts), the one ssm::choose_start picks under `limits`. Errors: those of
+// the fit.
+Result<ssm::ShapeFit> fit_landmarks(const ssm::ShapeModel& model, const TriMesh& mesh, const ssm::FitParams& params = {},
+                                    const TrustLimits& limits = {});
+
 // "only F of N frames were fused" when fused < min_fused_share * frames, else empty.
 std::string fused_doubt(int fused, int frames, const TrustLimits& limits = {});
 

@@ -136,7 +136,7 @@ int run_landmarks(const LandmarksOptions& o) {
   if (mesh->faces.empty()) return fail("landmarks", "ply: " + o.mesh + " has no faces", kExitBadInput);
   auto model = scan::load_shape_model(o.model);
   if (!model) return fail("landmarks", model.error().message, kExitBadInput);
-  auto fit = ssm::fit_shape_model(model->model, *mesh);
+  auto fit = scan::fit_landmarks(model->model, *mesh);
   if (!fit) return fail("landmarks", fit.error().message, kExitNotMeasurable);
   const auto doubts = scan::fit_doubts(*fit);
   if (!doubts.empty()) {

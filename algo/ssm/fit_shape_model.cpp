@@ -671,19 +671,23 @@ class Fitter final : public TargetSurface {
     return static_cast<double>(pairs_.size()) / static_cast<double>(all.size());
   }
 
-  // Each of the first `starts` initial poses fitted through the levels; the fit with the largest
-  // inlier share wins (a face whose chin is as prominent as its nose draws a start with the
-  // model's nose on the chin, which finds as many close pairs at first and ends with a third
-  // of the model off the scan: inlier shares 0.31-0.71 on the foreign scans where it won).
+  // Each of the first `starts` initial poses fitted through the levels, kept in decreasing
+  // order of their inlier shares (a face whose chin is as prominent as its nose draws a start
+  // with the model's nose on the chin, which finds as many close pairs at first and ends with
+  // a third of the model off the scan: inlier shares 0.31-0.71 on the foreign scans where it
+  // won); the current state is the first's.
+  struct Fitted {
+    Similarity T;
+    Eigen::VectorXd b;
+    double share = 0.0;
+  };
   Status run() {
     auto starts = initial_poses();
     if (!starts) return std::move(starts).error();
     const std::size_t n = std::min(starts->size(), static_cast<std::size_t>(std::max(1, p_.starts)));
     const auto all = subset(0);
     Status last{};
-    double best_share = -1.0;  // none fitted yet
-    Similarity best_T;
-    Eigen::VectorXd best_b;
+    fitted_.clear();
     for (std::size_t k = 0; k < n; ++k) {
       T_ = (*starts)[k].T;
       b_.setZero();
@@ -691,17 +695,18 @@ class Fitter final : public TargetSurface {
         last = std::move(s);
         continue;
       }
-      const double share = inlier_share(all);
-      if (share > best_share) {
-        best_share = share;
-        best_T = T_;
-        best_b = b_;
-      }
+      fitted_.push_back({T_, b_, inlier_share(all)});
     }
-    if (best_share < 0.0) return last;
-    T_ = best_T;
-    b_ = best_b;
+    if (fitted_.empty()) return last;
+    std::stable_sort(fitted_.begin(), fitted_.end(), [](const Fitted& a, const Fitted& c) { return a.share > c.share; });
+    use(0);
     return {};
+  }
+
+  std::size_t fitted() const { return fitted_.size(); }
+  void use(std::size_t k) {
+    T_ = fitted_[k].T;
+    b_ = fitted_[k].b;
   }
 
   ShapeFit result() {
@@ -822,11 +827,14 @@ class Fitter final : public TargetSurface {
   std::vector<Pair> pairs_;
   std::vector<std::pair<std::int32_t, Vec3>> anchors_;  // model row -> where the scan says it is
   std::int32_t iterations_ = 0;
+  std::vector<Fitted> fitted_;  // run(): the fitted starts, largest inlier share first
 };
 
 }  // namespace
 
-Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
+namespace {
+
+Status check_params(const TriMesh& target, const FitParams& params) {
   if (target.faces.empty()) return make_error(ErrorCode::kInvalidArgument, "shape model fit: the mesh has no faces");
   if (params.levels.empty() || params.initial_pitch_deg.empty() || params.initial_yaw_deg.empty() ||
       !(params.trim_keep > 0.0 && params.trim_keep <= 1.0) || !(params.noise_sigma_m > 0.0) ||
@@ -834,9 +842,29 @@ Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target,
       !(params.min_scale > 0.0 && params.min_scale <= 1.0 && params.max_scale >= 1.0) || params.starts < 1) {
     return make_error(ErrorCode::kInvalidArgument, "shape model fit: bad parameters");
   }
+  return {};
+}
+
+}  // namespace
+
+Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
+  if (auto s = check_params(target, params); !s) return std::move(s).error();
   Fitter f(model, target, params);
   if (auto s = f.run(); !s) return std::move(s).error();
   return f.result();
+}
+
+Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
+  if (auto s = check_params(target, params); !s) return std::move(s).error();
+  Fitter f(model, target, params);
+  if (auto s = f.run(); !s) return std::move(s).error();
+  std::vector<ShapeFit> out;
+  out.reserve(f.fitted());
+  for (std::size_t k = 0; k < f.fitted(); ++k) {
+    f.use(k);
+    out.push_back(f.result());
+  }
+  return out;
 }
 
 }  // namespace fm::ssm

@@ -13,7 +13,8 @@
 // and yaw angles, each placing the model's nose tip on the scan's most anterior point in that
 // direction, refined by a few pose-only iterations and ranked by their close pairs; the best
 // few that put the model's nose in different places are each fitted through the levels, and
-// the fit with the largest inlier share wins (FitParams::starts).
+// the fit with the largest inlier share wins (FitParams::starts; fit_shape_model_starts returns
+// each, and the scan chooses among them by the trust rule: choose_start, fit_trust.h).
 #pragma once
 
 #include <array>
@@ -39,7 +40,8 @@ struct FitParams {
   std::vector<double> initial_pitch_deg{-20.0, -10.0, 0.0, 10.0, 20.0};
   std::vector<double> initial_yaw_deg{0.0};
   // Of the initial poses, best first, the first `starts` whose model noses lie more than
-  // start_separation_m apart are each fitted through the levels; the largest inlier share wins.
+  // start_separation_m apart are each fitted through the levels; the largest inlier share wins
+  // (fit_shape_model; see fit_shape_model_starts).
   std::int32_t starts = 3;
   double start_separation_m = 0.02;
   // The similarity's scale is kept within these (the model's mean head is 1): adult heads span
@@ -144,5 +146,12 @@ struct ShapeFit {
 // far from the model). Allocates (a triangle grid and the topology of the target).
 // Cost O(F) + sum over iterations of points x local triangles. Deterministic. Thread-safe.
 Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params = {});
+
+// As fit_shape_model, but every fitted start's ShapeFit (FitParams::starts initial poses, those
+// whose levels ran through), in decreasing order of their inlier shares: the first is
+// fit_shape_model's. Costs the landmark stage (non-rigid registration, refinement) once per
+// start more. For a choice among them by the trust rule: ssm::choose_start (fit_trust.h).
+Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target,
+                                                     const FitParams& params = {});
 
 }  // namespace fm::ssm

@@ -9,7 +9,9 @@
 // Empty = trusted.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -87,6 +89,15 @@ struct FitDoubt {
 
 // The doubts about `fit` under `limits`, in a fixed order. Pure; allocates the vector.
 std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits = {});
+
+// Of the fitted starts (fit_shape_model_starts: largest inlier share first), the index of the
+// first whose four landmarks were all found on the scan's own geometry (ShapeFit::on_geometry)
+// and which has no doubt under `limits`; 0 if none has. The inlier share alone lets a start
+// with the model's nose on a prominent chin win (its eyes land on the nose, 80-110 mm off, and
+// the fit is refused), while the start on the nose finds eyes' domes, a bridge and a face's
+// proportions on the scan. A fit whose eyes come from the model's rows is never preferred to
+// the best share: nothing on the surface vouches for them. Pure.
+std::size_t choose_start(std::span<const ShapeFit> fits, const TrustLimits& limits = {});
 
 // Name of landmark j in FaceLandmarks order.
 const char* landmark_name(std::int32_t j) noexcept;

@@ -3,6 +3,7 @@
 #include "algo/ssm/fit_trust.h"
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -159,6 +160,41 @@ TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
   for (Vec3* p : {&f.on_target.left_eye, &f.on_target.right_eye, &f.on_target.nose_tip, &f.on_target.chin}) *p = R * *p;
   f.shape_sd = 2.5;
   EXPECT_TRUE(assess_fit(f, L).empty());
+}
+
+// Of the fitted starts (largest inlier share first), the first found on the scan's own geometry
+// and trusted: a start with the model's nose on the chin has the larger share but its eyes on
+// the nose (no domes there) and the span's doubts; the start on the nose is the face.
+TEST(FitTrust, TheStartFoundOnTheGeometryAndTrustedIsChosen) {
+  ShapeFit on_chin = good_fit();
+  on_chin.inlier_share = 0.81;
+  on_chin.shape_sd = 2.7;
+  on_chin.modes_at_limit = 29;
+  on_chin.on_geometry = {false, false, true, true};
+  ShapeFit on_nose = found_face();
+  on_nose.inlier_share = 0.75;
+  on_nose.shape_sd = 2.6;
+  on_nose.modes_at_limit = 23;
+  ASSERT_FALSE(assess_fit(on_chin).empty());
+  ASSERT_TRUE(assess_fit(on_nose).empty());
+  const std::vector<ShapeFit> fits{on_chin, on_nose};
+  EXPECT_EQ(choose_start(fits), 1u);
+  // The best share wins when it is itself found and trusted, or when no start is.
+  const std::vector<ShapeFit> both_found{on_nose, found_face()};
+  EXPECT_EQ(choose_start(both_found), 0u);
+  ShapeFit no_domes = on_nose;
+  no_domes.eye_dome_m = {0.0002, 0.0009};  // a found pair that is not two eyes' domes: a doubt
+  const std::vector<ShapeFit> none{on_chin, no_domes};
+  EXPECT_EQ(choose_start(none), 0u);
+  // Eyes from the model's rows are never preferred, however good the rest: nothing on the
+  // surface vouches for them.
+  ShapeFit model_eyes = good_fit();
+  model_eyes.inlier_share = 0.7;
+  model_eyes.on_geometry = {false, false, true, true};
+  ASSERT_TRUE(assess_fit(model_eyes).empty());
+  const std::vector<ShapeFit> model{on_chin, model_eyes};
+  EXPECT_EQ(choose_start(model), 0u);
+  EXPECT_EQ(choose_start(std::vector<ShapeFit>{}), 0u);
 }
 
 }  // namespace
