@@ -119,6 +119,17 @@ TEST(FitShapeModel, LabelsARemeshedHeadOfAnotherTopology) {
     auto fit = fit_shape_model(model(), remeshed);
     ASSERT_TRUE(fit.ok()) << fit.error().message;
     err.add(fit->on_target, h.landmarks);
+    if (i == 10) {
+      // Every fitted start, largest inlier share first; the first is fit_shape_model's, bit for bit.
+      auto starts = fit_shape_model_starts(model(), remeshed);
+      ASSERT_TRUE(starts.ok()) << starts.error().message;
+      ASSERT_FALSE(starts->empty());
+      EXPECT_EQ((*starts)[0].on_target.left_eye, fit->on_target.left_eye);
+      EXPECT_EQ((*starts)[0].on_target.chin, fit->on_target.chin);
+      EXPECT_EQ((*starts)[0].inlier_share, fit->inlier_share);
+      for (std::size_t k = 1; k < starts->size(); ++k) EXPECT_LE((*starts)[k].inlier_share, (*starts)[k - 1].inlier_share);
+      std::printf("remeshed head %u: %zu fitted starts\n", i, starts->size());
+    }
   }
   err.expect_requirements();
 }
