@@ -12,7 +12,9 @@ std::vector<std::string> fit_doubts(const ssm::ShapeFit& fit, const TrustLimits&
 
 Result<ssm::ShapeFit> fit_landmarks(const ssm::ShapeModel& model, const TriMesh& mesh, const ssm::FitParams& params,
                                     const TrustLimits& limits) {
-  auto fits = ssm::fit_shape_model_starts(model, mesh, params);
+  // The starts after the first found and trusted one are not computed (choose_start takes it).
+  auto fits = ssm::fit_shape_model_starts(model, mesh, params,
+                                          [&limits](const ssm::ShapeFit& f) { return ssm::found_and_trusted(f, limits); });
   if (!fits) return std::move(fits).error();
   return std::move((*fits)[ssm::choose_start(*fits, limits)]);
 }

@@ -854,7 +854,8 @@ Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target,
   return f.result();
 }
 
-Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
+Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target, const FitParams& params,
+                                                     const std::function<bool(const ShapeFit&)>& stop) {
   if (auto s = check_params(target, params); !s) return std::move(s).error();
   Fitter f(model, target, params);
   if (auto s = f.run(); !s) return std::move(s).error();
@@ -863,6 +864,7 @@ Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, co
   for (std::size_t k = 0; k < f.fitted(); ++k) {
     f.use(k);
     out.push_back(f.result());
+    if (stop && stop(out.back())) break;
   }
   return out;
 }

@@ -19,6 +19,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "algo/core/result.h"
@@ -149,9 +150,12 @@ Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target,
 
 // As fit_shape_model, but every fitted start's ShapeFit (FitParams::starts initial poses, those
 // whose levels ran through), in decreasing order of their inlier shares: the first is
-// fit_shape_model's. Costs the landmark stage (non-rigid registration, refinement) once per
-// start more. For a choice among them by the trust rule: ssm::choose_start (fit_trust.h).
+// fit_shape_model's. Each start after the first costs the landmark stage (non-rigid
+// registration, refinement) once more, 100-250 ms on the x86 host; with `stop`, the list ends
+// at the first start for which stop(fit) is true (nothing more is computed). For a choice among
+// them by the trust rule: ssm::choose_start (fit_trust.h).
 Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target,
-                                                     const FitParams& params = {});
+                                                     const FitParams& params = {},
+                                                     const std::function<bool(const ShapeFit&)>& stop = {});
 
 }  // namespace fm::ssm

@@ -107,11 +107,14 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits)
   return out;
 }
 
+bool found_and_trusted(const ShapeFit& f, const TrustLimits& limits) {
+  const bool found = f.on_geometry[0] && f.on_geometry[1] && f.on_geometry[2] && f.on_geometry[3];
+  return found && assess_fit(f, limits).empty();
+}
+
 std::size_t choose_start(std::span<const ShapeFit> fits, const TrustLimits& limits) {
   for (std::size_t k = 0; k < fits.size(); ++k) {
-    const ShapeFit& f = fits[k];
-    const bool found = f.on_geometry[0] && f.on_geometry[1] && f.on_geometry[2] && f.on_geometry[3];
-    if (found && assess_fit(f, limits).empty()) return k;
+    if (found_and_trusted(fits[k], limits)) return k;
   }
   return 0;
 }

@@ -99,6 +99,9 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits 
 // the best share: nothing on the surface vouches for them. Pure.
 std::size_t choose_start(std::span<const ShapeFit> fits, const TrustLimits& limits = {});
 
+// Whether choose_start would take `fit`: its four landmarks found on the geometry, no doubt.
+bool found_and_trusted(const ShapeFit& fit, const TrustLimits& limits = {});
+
 // Name of landmark j in FaceLandmarks order.
 const char* landmark_name(std::int32_t j) noexcept;
 

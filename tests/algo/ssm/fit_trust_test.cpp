@@ -177,6 +177,8 @@ TEST(FitTrust, TheStartFoundOnTheGeometryAndTrustedIsChosen) {
   on_nose.modes_at_limit = 23;
   ASSERT_FALSE(assess_fit(on_chin).empty());
   ASSERT_TRUE(assess_fit(on_nose).empty());
+  EXPECT_FALSE(found_and_trusted(on_chin));
+  EXPECT_TRUE(found_and_trusted(on_nose));
   const std::vector<ShapeFit> fits{on_chin, on_nose};
   EXPECT_EQ(choose_start(fits), 1u);
   // The best share wins when it is itself found and trusted, or when no start is.
@@ -192,6 +194,7 @@ TEST(FitTrust, TheStartFoundOnTheGeometryAndTrustedIsChosen) {
   model_eyes.inlier_share = 0.7;
   model_eyes.on_geometry = {false, false, true, true};
   ASSERT_TRUE(assess_fit(model_eyes).empty());
+  EXPECT_FALSE(found_and_trusted(model_eyes));
   const std::vector<ShapeFit> model{on_chin, model_eyes};
   EXPECT_EQ(choose_start(model), 0u);
   EXPECT_EQ(choose_start(std::vector<ShapeFit>{}), 0u);
