@@ -847,13 +847,6 @@ Status check_params(const TriMesh& target, const FitParams& params) {
 
 }  // namespace
 
-Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
-  if (auto s = check_params(target, params); !s) return std::move(s).error();
-  Fitter f(model, target, params);
-  if (auto s = f.run(); !s) return std::move(s).error();
-  return f.result();
-}
-
 Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, const TriMesh& target, const FitParams& params,
                                                      const std::function<bool(const ShapeFit&)>& stop) {
   if (auto s = check_params(target, params); !s) return std::move(s).error();
@@ -867,6 +860,13 @@ Result<std::vector<ShapeFit>> fit_shape_model_starts(const ShapeModel& model, co
     if (stop && stop(out.back())) break;
   }
   return out;
+}
+
+// The largest inlier share's start: the first of fit_shape_model_starts, nothing more computed.
+Result<ShapeFit> fit_shape_model(const ShapeModel& model, const TriMesh& target, const FitParams& params) {
+  auto fits = fit_shape_model_starts(model, target, params, [](const ShapeFit&) { return true; });
+  if (!fits) return std::move(fits).error();
+  return std::move(fits->front());
 }
 
 }  // namespace fm::ssm

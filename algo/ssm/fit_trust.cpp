@@ -47,6 +47,8 @@ std::string FitDoubt::text() const {
 
 namespace {
 
+bool all_on_geometry(const ShapeFit& f) { return f.on_geometry[0] && f.on_geometry[1] && f.on_geometry[2] && f.on_geometry[3]; }
+
 // The anatomy the four landmarks form (TrustLimits::geometry_overrides_span), in the fitted
 // face frame; one doubt per failed test.
 void anatomy_doubts(const ShapeFit& fit, const TrustLimits& L, std::vector<FitDoubt>& out) {
@@ -85,8 +87,7 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits)
     out.push_back({DoubtKind::kInlierShare, -1, fit.inlier_share, limits.min_inlier_share});
   }
   // All four landmarks found on the scan's own geometry: the model is then only their prior.
-  const bool model_is_prior = limits.geometry_overrides_span && fit.on_geometry[0] && fit.on_geometry[1] &&
-                              fit.on_geometry[2] && fit.on_geometry[3];
+  const bool model_is_prior = limits.geometry_overrides_span && all_on_geometry(fit);
   if (model_is_prior) {
     anatomy_doubts(fit, limits, out);
   } else {
@@ -108,8 +109,7 @@ std::vector<FitDoubt> assess_fit(const ShapeFit& fit, const TrustLimits& limits)
 }
 
 bool found_and_trusted(const ShapeFit& f, const TrustLimits& limits) {
-  const bool found = f.on_geometry[0] && f.on_geometry[1] && f.on_geometry[2] && f.on_geometry[3];
-  return found && assess_fit(f, limits).empty();
+  return all_on_geometry(f) && assess_fit(f, limits).empty();
 }
 
 std::size_t choose_start(std::span<const ShapeFit> fits, const TrustLimits& limits) {
