@@ -117,7 +117,7 @@ endfunction()
 
 fm_add_test(fm_test_mesh
   SOURCES algo/mesh/mesh_topology_test.cpp algo/mesh/mesh_checks_test.cpp
-          algo/mesh/closest_point_test.cpp algo/mesh/geodesic_distance_test.cpp
+          algo/mesh/closest_point_test.cpp algo/mesh/geodesic_distance_test.cpp algo/mesh/surface_apex_test.cpp
   LIBS fm_algo_mesh LABELS algo)
 fm_add_test(fm_test_features
   SOURCES algo/features/sphere_section_test.cpp

@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "algo/mesh/surface_apex.h"
 #include "algo/surface/triangle_grid.h"
 
 namespace fm::ssm {
@@ -306,7 +307,17 @@ class Fitter final : public TargetSurface {
     }
     if (best < 0) return false;
     out = target_.vertices[ix(best)];
+    out = surface_apex(out, dir, p_.nose_apex_sigma_m);
     return true;
+  }
+
+  // The apex of the scan about its vertex `top` along `dir` (paraboloid_apex, boundary vertices
+  // left out), projected onto the scan; `top` where there is none.
+  Vec3 surface_apex(const Vec3& top, const Vec3& dir, double sigma) const {
+    if (sigma <= 0.0) return top;
+    const auto apex = paraboloid_apex(target_.vertices, boundary_vertex_, top, dir, sigma);
+    ClosestPoint cp;
+    return apex && grid_.closest_point(*apex, 0.002, cp) ? cp.position : top;
   }
 
   // The domes of one eye's region (FitParams::refine_eyes): the height field h(u, v) of the
@@ -778,8 +789,8 @@ class Fitter final : public TargetSurface {
     if (p_.refine_eyes) {  // after the nose tip: the eyes are searched beside it
       std::array<Vec3, 2> eyes{};
       if (eye_pair({start[0], start[1]}, on_target[2], x, y, z, eyes, out.eye_dome_m)) {
-        on_target[0] = eyes[0];
-        on_target[1] = eyes[1];
+        on_target[0] = surface_apex(eyes[0], z, p_.eye_apex_sigma_m);
+        on_target[1] = surface_apex(eyes[1], z, p_.eye_apex_sigma_m);
         out.on_geometry[0] = out.on_geometry[1] = true;
         out.eye_bridge_m = std::max(0.0, front_depth(0.5 * (eyes[0] + eyes[1]), x, y, z));
       }

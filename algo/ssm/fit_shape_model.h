@@ -62,7 +62,7 @@ struct FitParams {
   // Anatomical refinement on the scan's own geometry (issue 14: the landmarks' definitions, not
   // the model's guess): the nose tip is the most anterior scan point (along the fitted model's
   // +z) within nose_search_radius_m of the fitted nose tip -- the global maximum there, refined
-  // below the vertex spacing --; the chin (pogonion) the lowest maximum of the mid-sagittal
+  // below the vertex spacing (nose_apex_sigma_m) --; the chin (pogonion) the lowest maximum of the mid-sagittal
   // profile (normal = the model's +x, through the point between the eyes if they were found on
   // the geometry, else through the nose tip; +-midline_halfwidth_m) from which the profile falls
   // into the neck (or, its underside unseen, at which it ends), i.e. the most anterior point of
@@ -71,6 +71,13 @@ struct FitParams {
   // anterior point of their region -- on a deep-set eye that is a lid --; see refine_eyes.)
   bool refine_nose_and_chin = true;
   double nose_search_radius_m = 0.03;
+  // The nose tip below the vertex spacing: the apex of the paraboloid fitted about the most
+  // anterior vertex with Gaussian weights of this sd (paraboloid_apex; 0: the vertex itself).
+  // On 57 foreign and 20 of our recordings, each reconstructed twice (Poisson lattices a fraction
+  // of a cell apart), the two scans' nose tips lay 1.02 / 0.75 mm apart on average with the
+  // vertex, 0.36 / 0.14 mm with 2 mm (3 mm: 0.13 / 0.10, but our heads' error 1.31 -> 1.46 mm);
+  // the trusted scans' mean errors 1.27 -> 1.15 mm (foreign), 1.31 -> 1.19 mm (ours).
+  double nose_apex_sigma_m = 0.002;
   double chin_search_radius_m = 0.01;
   double midline_halfwidth_m = 0.0015;
   // Eyes on the scan's own geometry (issue 14): the landmark is the surface point in front of
@@ -94,6 +101,11 @@ struct FitParams {
   double eye_min_dome_m = 0.00035;
   double eye_max_dome_m = 0.0020;   // sharper than a 5 mm radius: a lid's corner or a fold, not an eyeball (12 mm) or cornea (8 mm)
   double eye_cell_m = 0.0005;
+  // The eye's landmark below the height field's cell and the mesh's vertices: the apex of the
+  // paraboloid fitted about the dome's top (as nose_apex_sigma_m; 0: the top itself). On the
+  // same twice-reconstructed foreign recordings: the two scans' eyes 0.61 -> 0.20 mm apart on
+  // average (p90 1.13 -> 0.32 mm); their mean errors 0.92 / 0.96 -> 0.77 / 0.82 mm.
+  double eye_apex_sigma_m = 0.002;
   double eye_min_lateral_m = 0.018;  // from the mid-sagittal plane through the nose tip (half the least IPD, 26 mm, less the fit's tilt)
   // Non-rigid stage (issue 14): after the statistical fit, the model instance (surface points
   // and landmarks) is registered to the scan by non-rigid ICP (nonrigid_icp.h), which the
