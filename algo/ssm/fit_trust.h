@@ -52,13 +52,18 @@ struct TrustLimits {
   // The eyes found must also be an eye's domes, alike on both sides (ShapeFit::eye_dome_m: the
   // least fall of the dome's rays at FitParams::eye_dome_scale_m = 4 mm). A sphere of radius R
   // falls by about s^2 / 2R there: a cornea (R 7.2-8.4 mm) 1.0-1.1 mm, an eyeball under its lid
-  // (R 12-14 mm) 0.57-0.67 mm; the reconstruction's smoothing flattens a dome by up to a fifth,
-  // and a fall is read to about 0.1 mm on a scan. So 0.45-1.3 mm, the two within 0.4 mm. The
-  // finder itself accepts 0.35-2 mm (a lid's fold, a brow, one eye's dome against the other's
-  // flatter one): on the foreign heads 19 and 20 it found domes of 0.38 / 0.53 and 0.90 /
-  // 1.90 mm there, with eyes 3.5-5.2 mm off, which this test refuses; the trusted foreign scans
-  // whose eyes were right had 0.57-1.13 mm, alike within 0.21 mm (seeds 4, 7, 15, 26, 31, 33).
-  double min_eye_dome_m = 0.00045, max_eye_dome_m = 0.0013, max_eye_dome_difference_m = 0.0004;
+  // (R 12-14 mm) 0.57-0.67 mm, less the reconstruction's smoothing. The limits are the right
+  // eyes' spread plus their read noise, measured on the foreign scans of seeds 1-57 through five
+  // variants of the pipeline (stop 38): 1219 readings of eyes found within 3 mm ran 0.36-1.40 mm,
+  // a dome read with a scan-to-scan sd of 0.081 mm and the two eyes' difference with 0.124 mm,
+  // the heads' own mean differences reached 0.51 mm. So at most 1.6 mm (1.40 + 2.5 sd), the two
+  // within 0.8 mm (0.51 + 2.5 sd), and no floor above the finder's own (eye_min_dome_m, 0.35 mm):
+  // the 25 readings of eyes found 8-26 mm off lay within the same 0.44-1.31 mm, and the anatomy
+  // and bridge tests refused those scans. The limits before (0.45-1.3 mm, 0.4 mm apart, set on
+  // six trusted heads when foreign heads 19 and 20 were trusted with domes of 0.38 / 0.53 and
+  // 0.90 / 1.90 mm and their eyes 3.5-5.2 mm off) refused 17 scans in those runs, every one
+  // with its eyes within 1.9 mm, and no wrong one. A pair like head 20's is still refused.
+  double min_eye_dome_m = 0.00035, max_eye_dome_m = 0.0016, max_eye_dome_difference_m = 0.0008;
   // And the eyes lie in their sockets, behind the nasal bridge (ShapeFit::eye_bridge_m): the
   // front-most surface halfway between them is in front of them by the depth of the bridge
   // over the corneas, measured 13.8-33.0 mm on the reconstructions of 37 foreign and 5 of our

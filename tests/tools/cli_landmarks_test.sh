@@ -26,16 +26,18 @@ check not-a-face 3 landmarks --mesh "$work/tri.ply" --out "$work/x.json"
 
 # Foreign heads (never in the model's training; issue 14). Seed 9's deep-set eyes lay under
 # the skin until the generator opened their sockets; now its four landmarks are found on its own
-# geometry and it is measured (exit 0). Refused (exit 3), with the reasons and the fit's figures
-# in the JSON: seed 2 as a woman (fat 0.5), whose right eye's dome is sharper than a cornea's
-# (the one refusal among 22 true foreign heads tried at fat 0.5; the others are trusted).
-# (Their accuracy: fm_test_ssm, FindsTheEyesOfForeignHeadsOnTheirOwnGeometry.)
+# geometry and it is measured (exit 0). (Their accuracy: fm_test_ssm,
+# FindsTheEyesOfForeignHeadsOnTheirOwnGeometry. Seed 2 as a woman at fat 0.5 was refused here
+# until stop 39 for a dome of 1.3 mm; with the dome limits set from the right eyes' spread it is
+# trusted, its eyes 0.3 and 1.7 mm off, as are all of seeds 1-24 at fat 0.5.) Refused (exit 3),
+# with the reasons and the fit's figures in the JSON: the partial face that 16 frames of seed 2
+# reconstruct (5 of them fused; 38 % of the model's face region on the mesh).
 check foreign-head 0 head --family foreign --subject-seed 9 --sex f --fat 0.5 --out "$work/foreign.ply" \
       --landmarks-out "$work/foreign_true.json"
 check foreign-measured 0 landmarks --mesh "$work/foreign.ply" --out "$work/x.json" --json
 expect foreign-measured '"trusted": true'
-check foreign-head-2 0 head --family foreign --subject-seed 2 --sex f --fat 0.5 --out "$work/foreign2.ply" \
-      --landmarks-out "$work/foreign2_true.json"
+check foreign-short 0 simulate --out "$work/rec16" --family foreign --subject-seed 2 --sex f --fat 0.5 --frames 16
+"${FM[@]}" scan "$work/rec16" --mesh-out "$work/foreign2.ply" >/dev/null 2>&1
 check foreign-refused 3 landmarks --mesh "$work/foreign2.ply" --out "$work/x.json" --json
 grep -q "cannot be trusted" "$work/err" && ok "foreign head: refused with its reason" || bad "foreign head: $(cat "$work/err")"
 has_keys "$work/out" trusted reasons shape_sd modes_at_limit on_geometry eye_dome_mm eye_bridge_mm refinement_mm nonrigid

@@ -2,10 +2,12 @@
 // just past its limit, in the documented order, with its text.
 #include "algo/ssm/fit_trust.h"
 
+#include <array>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
+
 #include <gtest/gtest.h>
 
 namespace fm::ssm {
@@ -129,23 +131,29 @@ TEST(FitTrust, LandmarksThatDoNotFormAFaceAreRefused) {
   f = found_face();
   f.on_target.chin = Vec3(0.0, -0.025, 0.09);  // a lip taken for the chin, 25 mm below the nose
   EXPECT_EQ(one(f), "the landmarks found on the scan do not form a face: chin below the nose tip 25.0 mm (limit 30.0 mm)");
-  // Domes that are not a pair of eyes (issue 14: foreign heads 19 and 20, trusted with their
-  // eyes 3.5-5.2 mm off before this test): one too flat for an eyeball, one sharper than a
-  // cornea, two unlike each other. At the limits: trusted.
+  // Domes that are not a pair of eyes (issue 14: foreign head 20, trusted with its eyes 3.5-5.2 mm
+  // off before this test): one sharper than a cornea, two unlike each other; one too flat for
+  // the finder. At the limits (the right eyes' spread plus 2.5 sd of read noise): trusted.
   f = found_face();
-  f.eye_dome_m = {0.00038, 0.00053};
-  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: left eye's dome 0.38 mm (limit 0.45 mm)");
   f.eye_dome_m = {0.0009, 0.0019};
   d = assess_fit(f, L);
   ASSERT_EQ(d.size(), 2u);
-  EXPECT_EQ(d[0].text(), "the eyes found are not a pair of eyes' domes: right eye's dome 1.90 mm (limit 1.30 mm)");
-  EXPECT_EQ(d[1].text(), "the eyes found are not a pair of eyes' domes: the domes' difference 1.00 mm (limit 0.40 mm)");
-  f.eye_dome_m = {0.0005, 0.00095};
-  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: the domes' difference 0.45 mm (limit 0.40 mm)");
-  f.eye_dome_m = {0.00046, 0.00085};  // just within each limit
+  EXPECT_EQ(d[0].text(), "the eyes found are not a pair of eyes' domes: right eye's dome 1.90 mm (limit 1.60 mm)");
+  EXPECT_EQ(d[1].text(), "the eyes found are not a pair of eyes' domes: the domes' difference 1.00 mm (limit 0.80 mm)");
+  f.eye_dome_m = {0.0005, 0.00135};
+  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: the domes' difference 0.85 mm (limit 0.80 mm)");
+  f.eye_dome_m = {0.0003, 0.0006};
+  EXPECT_EQ(one(f), "the eyes found are not a pair of eyes' domes: left eye's dome 0.30 mm (limit 0.35 mm)");
+  f.eye_dome_m = {0.00036, 0.00115};  // just within each limit
   EXPECT_TRUE(assess_fit(f, L).empty());
-  f.eye_dome_m = {0.00129, 0.00129};
+  f.eye_dome_m = {0.00159, 0.00159};
   EXPECT_TRUE(assess_fit(f, L).empty());
+  // Right eyes that the limits before (0.45-1.3 mm, 0.4 mm apart) refused: foreign 9 and 37
+  // (one dome 0.42-0.45 mm, 0.54-0.55 mm apart), 31 (1.31 mm), all with their eyes within 1.2 mm.
+  for (const std::array<double, 2>& e : {std::array<double, 2>{0.000445, 0.000982}, {0.000423, 0.000969}, {0.001087, 0.001314}}) {
+    f.eye_dome_m = e;
+    EXPECT_TRUE(assess_fit(f, L).empty()) << e[0] << " " << e[1];
+  }
   // Domes with no nasal bridge in front of them (issue 14: glasses frames' rims, brows: foreign
   // scans 25 and 30 trusted with their eyes 22-24 mm off before this test). At the limit: trusted.
   f = found_face();
