@@ -1,17 +1,23 @@
 // facemorph pose-model-build --out data/pose/head_model.fmhm [--count N] [--modes K] [--cell-m F]
+//                             [--scalp-m F] [--scalp-front-deg F]
 // The generic face model of the pose and segmentation stages (issue 6, docs/pose.md): the
 // vertex-wise mean of N generator heads (fixed topology; identity seeds 200000.., sex
 // alternating, fat spread evenly over 0..1 within each sex, size 1: the fit estimates a
 // scale), restricted to the template's face and neck regions (sim::template_vertex_regions:
 // no hair, no torso), one vertex per cube of --cell-m (the one nearest the cube's centre), with
 // area-weighted vertex normals of the mean mesh; and the K principal components of the N heads
-// over those vertices, each scaled by its standard deviation.
+// over those vertices, each scaled by its standard deviation. Then the scalp's strip
+// (pose::FaceRegion::kScalp, for the mask only): the hair-labelled vertices within --scalp-m of
+// a face vertex and within --scalp-front-deg of the front midline, one per cube not already
+// holding a face or neck point, appended after those (their modes: the same components'
+// vertex-wise values), so that the points the pose fit uses are the same with or without it.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -32,6 +38,8 @@ struct PoseModelOptions {
   int count = 100;
   int modes = 12;
   double cell_m = 0.004;
+  double scalp_m = 0.025;
+  double scalp_front_deg = 60.0;
 };
 
 int fail(const std::string& what, int status) {
@@ -80,6 +88,26 @@ int run_pose_model(const PoseModelOptions& o) {
     auto it = cells.find(key);
     if (it == cells.end() || d < it->second.first) cells[key] = {d, v};
   }
+  std::map<std::tuple<long, long, long>, std::pair<double, std::size_t>> scalp_cells;
+  if (o.scalp_m > 0.0) {
+    std::vector<Vec3> face;
+    for (std::size_t v = 0; v < mean.vertices.size(); ++v) {
+      if (labels[v] == sim::PixelLabel::kFace) face.push_back(mean.vertices[v]);
+    }
+    const double r2 = o.scalp_m * o.scalp_m;
+    for (std::size_t v = 0; v < mean.vertices.size(); ++v) {
+      if (labels[v] != sim::PixelLabel::kHair) continue;
+      const Vec3& p = mean.vertices[v];
+      if (std::atan2(std::abs(p.x()), p.z()) * 180.0 / std::numbers::pi > o.scalp_front_deg) continue;
+      if (std::none_of(face.begin(), face.end(), [&](const Vec3& q) { return (q - p).squaredNorm() <= r2; })) continue;
+      const Eigen::Vector3d c = (p / o.cell_m).array().floor();
+      const double d = (p - (c.array() + 0.5).matrix() * o.cell_m).squaredNorm();
+      const auto key = std::make_tuple(static_cast<long>(c.x()), static_cast<long>(c.y()), static_cast<long>(c.z()));
+      if (cells.count(key) != 0) continue;
+      auto it = scalp_cells.find(key);
+      if (it == scalp_cells.end() || d < it->second.first) scalp_cells[key] = {d, v};
+    }
+  }
   pose::FaceModel m;
   m.spacing_m = static_cast<float>(o.cell_m);
   for (const auto& [key, dv] : cells) {
@@ -88,16 +116,27 @@ int run_pose_model(const PoseModelOptions& o) {
     m.normals.push_back(normals[v].cast<float>());
     m.region.push_back(labels[v] == sim::PixelLabel::kFace ? pose::FaceRegion::kFace : pose::FaceRegion::kNeck);
   }
+  for (const auto& [key, dv] : scalp_cells) {
+    m.points.push_back(mean.vertices[dv.second].cast<float>());
+    m.normals.push_back(normals[dv.second].cast<float>());
+    m.region.push_back(pose::FaceRegion::kScalp);
+  }
   // Principal components over the kept vertices: the eigenvectors of the N x N Gram matrix of
   // the deviations (N heads << 3n coordinates), mode k = X v_k / sqrt(N - 1) (its standard
   // deviation times the unit direction); sign: the largest coordinate positive (deterministic).
-  const std::size_t n = m.points.size();
+  const std::size_t n = cells.size(), n_all = m.points.size();
   const int k_max = std::min({o.modes, o.count - 1, pose::kMaxShapeModes});
   if (k_max > 0) {
     Eigen::MatrixXd X(3 * n, o.count);
     std::size_t row = 0;
     for (const auto& [key, dv] : cells) {
       for (int h = 0; h < o.count; ++h) X.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
+      ++row;
+    }
+    Eigen::MatrixXd S(3 * scalp_cells.size(), o.count);
+    row = 0;
+    for (const auto& [key, dv] : scalp_cells) {
+      for (int h = 0; h < o.count; ++h) S.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
       ++row;
     }
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(X.transpose() * X);
@@ -107,17 +146,20 @@ int run_pose_model(const PoseModelOptions& o) {
       Eigen::VectorXd mode = X * es.eigenvectors().col(c) / std::sqrt(static_cast<double>(o.count - 1));
       Eigen::Index at = 0;
       (void)mode.cwiseAbs().maxCoeff(&at);
-      if (mode(at) < 0) mode = -mode;
+      const double sign = mode(at) < 0 ? -1.0 : 1.0;
+      mode *= sign;
+      const Eigen::VectorXd scalp = sign * S * es.eigenvectors().col(c) / std::sqrt(static_cast<double>(o.count - 1));
       for (std::size_t i = 0; i < n; ++i) m.modes.push_back(mode.segment<3>(static_cast<Eigen::Index>(3 * i)).cast<float>());
+      for (std::size_t i = 0; i < n_all - n; ++i) m.modes.push_back(scalp.segment<3>(static_cast<Eigen::Index>(3 * i)).cast<float>());
       std::printf("facemorph pose-model-build: mode %d sd %.2f mm (rms over the points)\n", k + 1,
                   1e3 * mode.norm() / std::sqrt(static_cast<double>(n)));
     }
   }
   if (auto s = write_face_model(o.out, m); !s) return fail(s.error().message, kExitBadInput);
-  int face = 0;
-  for (const pose::FaceRegion r : m.region) face += r == pose::FaceRegion::kFace;
-  std::printf("facemorph pose-model-build: mean of %d heads, %zu points (%d face, %zu neck), %d shape modes -> %s\n", o.count,
-              m.points.size(), face, m.points.size() - static_cast<std::size_t>(face), m.num_modes, o.out.c_str());
+  std::array<int, 4> count{};
+  for (const pose::FaceRegion r : m.region) ++count[static_cast<std::size_t>(r)];
+  std::printf("facemorph pose-model-build: mean of %d heads, %zu points (%d face, %d neck, %d scalp), %d shape modes -> %s\n",
+              o.count, m.points.size(), count[1], count[2], count[3], m.num_modes, o.out.c_str());
   return kExitOk;
 }
 
@@ -134,6 +176,12 @@ void add_pose_model_command(CLI::App& app, Runner& chosen) {
       ->check(CLI::Range(0, pose::kMaxShapeModes))
       ->capture_default_str();
   sub->add_option("--cell-m", o->cell_m, "one point per cube of this size (metres)")->check(CLI::Range(0.001, 0.05))->capture_default_str();
+  sub->add_option("--scalp-m", o->scalp_m, "scalp strip kept for the mask above the hairline (metres from the face; 0: none)")
+      ->check(CLI::Range(0.0, 0.1))
+      ->capture_default_str();
+  sub->add_option("--scalp-front-deg", o->scalp_front_deg, "the strip's reach around the head from the front midline (degrees)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
   sub->callback([o, &chosen] { chosen = [o] { return run_pose_model(*o); }; });
 }
 

@@ -20,7 +20,11 @@ namespace fm::pose {
 using recon::Pose;
 using recon::Vec3f;
 
-enum class FaceRegion : std::uint8_t { kFace = 1, kNeck = 2 };  // values as sim::PixelLabel
+// kScalp: the front of the scalp above the hairline, in the mask only (the pose fit uses the face;
+// the segmenter keeps the scalp's strip so that the measurements' spheres and disks, up to 1.65
+// D_eye from the nose tip, stay on the scan on large heads: issue 14, point 6). Values as
+// sim::PixelLabel (kHair = 3).
+enum class FaceRegion : std::uint8_t { kFace = 1, kNeck = 2, kScalp = 3 };
 
 // Shape modes: the fits estimate at most this many (the pose fit's normal equations are fixed-size).
 inline constexpr int kMaxShapeModes = 12;

@@ -79,6 +79,8 @@ FaceSegmenter::FaceSegmenter(const Intrinsics& intr, const FaceModel& model, con
     const float above_tip = points_[j].y() - tip.y();
     if (model.region[kept[j]] == FaceRegion::kNeck) {
       band_[j] = kNeckBand;
+    } else if (model.region[kept[j]] == FaceRegion::kScalp) {
+      band_[j] = kScalpBand;
     } else if (have_midline && p_.eye_band_front_m > 0.0f && above_tip > p_.eye_band_above_tip_m[0] && above_tip < p_.eye_band_above_tip_m[1] &&
                std::fabs(points_[j].x()) >= p_.eye_band_min_abs_x_m) {
       band_[j] = kEyeBand;
@@ -220,7 +222,7 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
       if (holes) inner_[k] = candidate ? 1 : 0;
       const float front = zband_[k] == kEyeBand ? p_.eye_band_front_m : p_.band_front_m;
       const float back = zband_[k] == kNeckBand ? p_.neck_band_back_m : p_.band_back_m;
-      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - front && d <= zm + back ? 1 : 0;
+      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - front && d <= zm + back ? (zband_[k] == kScalpBand ? 2 : 1) : 0;
     }
   }
   // A candidate dropout is kept iff the kept pixels enclose it (their closing by

@@ -99,6 +99,8 @@ class FaceSegmenter {
   // Empties the mask (a frame without a pose).
   void clear() noexcept;
 
+  // Per pixel: 0 outside, 1 the face and neck, 2 the scalp's strip (FaceRegion::kScalp: fused,
+  // not tracked).
   std::span<const std::uint8_t> mask() const noexcept { return mask_; }
   // The densified model depth (metres, 0 = outside the model), for diagnostics.
   std::span<const float> model_depth() const noexcept { return zbuf_; }
@@ -122,7 +124,7 @@ class FaceSegmenter {
   std::vector<std::uint8_t> mask_, tmp_, inner_, closed_;
   std::vector<float> zbuf_, ztmp_;
   // The depth band a model point sets (SegmentParams): the face's, the neck's, the eyes'.
-  enum Band : std::uint8_t { kFaceBand = 0, kNeckBand = 1, kEyeBand = 2 };
+  enum Band : std::uint8_t { kFaceBand = 0, kNeckBand = 1, kEyeBand = 2, kScalpBand = 3 };
   std::vector<std::uint8_t> zband_, zband_tmp_;  // per pixel: the Band of zbuf_'s model point
   std::vector<std::uint8_t> band_;               // per model point: its Band
   recon::PixelBox last_box_;  // the region written by the previous call (cleared first)

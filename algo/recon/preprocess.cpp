@@ -243,6 +243,28 @@ int FramePyramid::drop_points_below(float y_max_cam) noexcept {
   return valid_points_;
 }
 
+int FramePyramid::drop_points_masked(std::span<const std::uint8_t> mask, std::uint8_t value) noexcept {
+  FM_ASSERT(mask.size() == depth_.size(), "mask size does not match the intrinsics");
+  const int w0 = intr_[0].width;
+  valid_points_ = 0;
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    PointNormalMap& m = maps_[static_cast<std::size_t>(l)];
+    const PixelBox& b = box_[static_cast<std::size_t>(l)];
+    const int s = 1 << l, half = s / 2;
+    for (int v = b.v0; v <= b.v1; ++v) {
+      for (int u = b.u0; u <= b.u1; ++u) {
+        const std::size_t i = m.index(u, v);
+        if (is_valid(m.vertices[i]) && mask[at(u * s + half, v * s + half, w0)] == value) {
+          m.vertices[i] = invalid_vec3f();
+          m.normals[i] = invalid_vec3f();
+        }
+        if (l == 0 && is_valid(m.normals[i])) ++valid_points_;
+      }
+    }
+  }
+  return valid_points_;
+}
+
 void FramePyramid::bilateral() noexcept {
   const int w = intr_[0].width, h = intr_[0].height;
   std::vector<float>& out = filtered_[0];

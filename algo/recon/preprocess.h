@@ -79,6 +79,9 @@ class FramePyramid {
   // y_max_cam (camera y points down), so that tracking ignores them while depth_m() still
   // holds them for fusion. Returns the level-0 points with a normal that remain.
   int drop_points_below(float y_max_cam) noexcept;
+  // After build_levels(): invalidates the map points (all levels) whose level-0 pixel (a
+  // coarser pixel's centre) has mask value `value`: fused, not tracked. Returns as above.
+  int drop_points_masked(std::span<const std::uint8_t> mask, std::uint8_t value) noexcept;
 
   // Level-0 depth after load_raw (and masking), unfiltered: the input of TSDF integration
   // (KinectFusion fuses the raw depth, the filtered one is for tracking). Writers may only

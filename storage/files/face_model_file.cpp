@@ -103,7 +103,7 @@ Result<pose::FaceModel> parse_face_model(std::string_view b) {
   }
   for (std::size_t i = 0; i < n; ++i) {
     const auto r = get<std::uint8_t>(b, pos);
-    if (r != 1 && r != 2) return parse_error("point " + std::to_string(i) + " has region " + std::to_string(r) + " (want 1 or 2)");
+    if (r < 1 || r > 3) return parse_error("point " + std::to_string(i) + " has region " + std::to_string(r) + " (want 1, 2 or 3)");
     m.region[i] = static_cast<pose::FaceRegion>(r);
   }
   m.num_modes = static_cast<int>(modes);

@@ -5,7 +5,7 @@
 //   magic "FMHM\r\n\x1a\n" (8 bytes; catches text-mode and truncation damage like PNG's)
 //   u32 version (2), u32 N (points), f32 spacing_m, u32 K (shape modes, <= kMaxShapeModes)
 //   N x (3 f32 point, 3 f32 normal)   head frame, metres; normals unit
-//   N x u8    region (1 = face, 2 = neck)
+//   N x u8    region (1 = face, 2 = neck, 3 = scalp)
 //   K x N x 3 f32   shape modes (FaceModel::modes, metres per standard deviation)
 //   u64       FNV-1a hash of every byte before it
 // Version 1 (no K, no modes: a rigid model) is still read.

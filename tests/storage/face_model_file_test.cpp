@@ -1,5 +1,6 @@
 #include "storage/files/face_model_file.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 
@@ -14,7 +15,7 @@ pose::FaceModel small_model() {
   for (int i = 0; i < 120; ++i) {
     m.points.emplace_back(0.001f * static_cast<float>(i), -0.002f * static_cast<float>(i), 0.1f);
     m.normals.emplace_back(0.0f, 0.0f, 1.0f);
-    m.region.push_back(i % 3 == 0 ? pose::FaceRegion::kNeck : pose::FaceRegion::kFace);
+    m.region.push_back(i >= 110 ? pose::FaceRegion::kScalp : i % 3 == 0 ? pose::FaceRegion::kNeck : pose::FaceRegion::kFace);
   }
   m.num_modes = 2;
   for (int k = 0; k < 2; ++k) {
@@ -42,6 +43,7 @@ TEST(FaceModelFile, RoundTripsBitForBit) {
   EXPECT_EQ(m->points.size(), 120u);
   EXPECT_EQ(m->points[7], small_model().points[7]);
   EXPECT_EQ(m->region[3], pose::FaceRegion::kNeck);
+  EXPECT_EQ(m->region[115], pose::FaceRegion::kScalp);
   ASSERT_EQ(m->num_modes, 2);
   EXPECT_EQ(m->mode(1, 7), small_model().mode(1, 7));
   EXPECT_EQ(face_model_to_bytes(*m), bytes);
@@ -66,6 +68,8 @@ TEST(FaceModelFile, RefusesDamagedFiles) {
   many_modes[20] = 13;
   pose::FaceModel bad_mode = small_model();
   bad_mode.modes[5].x() = 1.0f;  // 1 m per standard deviation: not a face
+  pose::FaceModel bad_region = small_model();
+  bad_region.region[7] = static_cast<pose::FaceRegion>(4);  // hashed as written: only the value is wrong
   std::string huge = good;
   huge[12] = huge[13] = huge[14] = static_cast<char>(0x7f);
   const struct {
@@ -79,7 +83,8 @@ TEST(FaceModelFile, RefusesDamagedFiles) {
                {version, ErrorCode::kUnsupported},
                {huge, ErrorCode::kOutOfRange},
                {many_modes, ErrorCode::kOutOfRange},
-               {face_model_to_bytes(bad_mode), ErrorCode::kParse}};
+               {face_model_to_bytes(bad_mode), ErrorCode::kParse},
+               {face_model_to_bytes(bad_region), ErrorCode::kParse}};
   for (const auto& c : cases) {
     auto m = parse_face_model(c.bytes);
     ASSERT_FALSE(m.ok());
@@ -93,6 +98,7 @@ TEST(FaceModelFile, TheCommittedModelLoads) {
   ASSERT_TRUE(m.ok()) << m.error().message;
   EXPECT_GT(m->points.size(), 3000u);
   EXPECT_GE(m->num_modes, 1);
+  EXPECT_GT(std::count(m->region.begin(), m->region.end(), pose::FaceRegion::kScalp), 100);  // the scalp's strip
 }
 
 }  // namespace

@@ -372,7 +372,7 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
   recon::FramePyramid pyr(Intrinsics{}, recon::PreprocessParams{});
   HeadTracker tracker(tracker_config(), world().model);
   std::vector<std::uint16_t> raw(640 * 480);
-  long long tp = 0, fp = 0, fn = 0;
+  long long tp = 0, fp = 0, fn = 0, strip = 0, strip_on_head = 0;
   for (int f = 0; f < 16; ++f) {
     renderer.render(f, raw);
     pyr.load_raw(raw);
@@ -381,6 +381,11 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
     const std::span<const sim::PixelLabel> labels = renderer.labels();
     for (std::size_t i = 0; i < labels.size(); ++i) {
       const bool truth = labels[i] == sim::PixelLabel::kFace || labels[i] == sim::PixelLabel::kNeck;
+      if (tracker.mask()[i] == 2) {  // the scalp's strip (fused, not tracked): not face + neck by design
+        ++strip;
+        strip_on_head += truth || labels[i] == sim::PixelLabel::kHair;
+        continue;
+      }
       const bool m = tracker.mask()[i] != 0;
       tp += truth && m;
       fp += !truth && m;
@@ -389,9 +394,13 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
   }
   const double precision = static_cast<double>(tp) / static_cast<double>(tp + fp);
   const double recall = static_cast<double>(tp) / static_cast<double>(tp + fn);
-  std::printf("segmentation over 16 frames: precision %.4f, recall %.4f\n", precision, recall);
+  std::printf("segmentation over 16 frames: precision %.4f, recall %.4f; the scalp's strip %lld pixels, %.4f of them on the head\n",
+              precision, recall, strip, strip > 0 ? static_cast<double>(strip_on_head) / static_cast<double>(strip) : 0.0);
   EXPECT_GE(precision, 0.98);
   EXPECT_GE(recall, 0.95);
+  // The strip lies on the head (hair, or face and neck at its edge) as the mask's precision does.
+  ASSERT_GT(strip, 0);
+  EXPECT_GE(static_cast<double>(strip_on_head) / static_cast<double>(strip), 0.98);
 }
 
 // A head our generator never made, wearing glasses (sim/foreign_head: 3.2 mm rims 14 mm in front
