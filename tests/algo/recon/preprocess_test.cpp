@@ -150,6 +150,31 @@ TEST(Preprocess, PyramidVerticesAndNormalsOfAPlane) {
   }
 }
 
+// The scalp's strip (mask value 2) is fused, not tracked: its points leave every level's map,
+// its depth stays for the TSDF; the rest of the mask keeps both.
+TEST(Preprocess, DropsTheMaskedPointsFromTrackingNotFromFusion) {
+  const Intrinsics intr;
+  FramePyramid fp(intr, PreprocessParams{});
+  fp.load_raw(test::plane_raw(intr, 0.8));
+  std::vector<std::uint8_t> mask(640 * 480, 0);
+  for (int v = 100; v < 380; ++v) {
+    for (int u = 100; u < 540; ++u) mask[static_cast<std::size_t>(v * 640 + u)] = v < 200 ? 2 : 1;
+  }
+  (void)fp.keep_mask(mask);
+  fp.build_levels();
+  const int before = fp.valid_points();
+  const int after = fp.drop_points_masked(mask, 2);
+  EXPECT_EQ(after, fp.valid_points());
+  EXPECT_NEAR(before - after, 100 * 440, 2 * 440);  // the strip's rows (less their edge normals)
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    const PointNormalMap& m = fp.map(l);
+    const int s = 1 << l;
+    EXPECT_FALSE(is_valid(m.vertices[m.index(320 / s, 150 / s)])) << "level " << l;  // in the strip
+    EXPECT_TRUE(is_valid(m.normals[m.index(320 / s, 300 / s)])) << "level " << l;    // the face
+  }
+  EXPECT_GT(fp.depth_m()[static_cast<std::size_t>(150 * 640 + 320)], 0.0f);  // still fused
+}
+
 TEST(HeadRoi, FindsTheHeadAndDropsTheWall) {
   const test::Session s = test::render_session(sim::AcquisitionParams{.frames = 1}, sim::NoiseModel::kKinect1);
   FramePyramid fp(Intrinsics{}, PreprocessParams{});
