@@ -32,7 +32,12 @@ struct TrustLimits {
   // K = 39 modes more than 3 at the limit has P = 4e-6 (binomial). Shape rms: sqrt(chi2_K / K)
   // exceeds 1.7 with P = 4e-9 under that prior; the fitted shapes of our own heads spread more
   // than the prior says (up to 1.5, P = 1e-5), so the limit sits between the measured families.
-  std::int32_t max_modes_at_limit = 3;
+  // So do their modes: over 226 fits of our family's reconstructions (subjects 1-20, every
+  // variant of stops 37-39) those with 3-5 modes at the limit had both eyes within 1.5 mm
+  // (subjects 12, 18; and `make demo`'s third week, 3 -> 4 modes once the scan covered the
+  // scalp's strip), those with 6-9 (subjects 10, 12) up to 3.6 mm; a face outside the span has
+  // 13 or more. So more than 5.
+  std::int32_t max_modes_at_limit = 5;
   double max_shape_sd = 1.7;
   // The model as a prior, not the answer (issue 14, point 2): when all four landmarks were
   // found on the scan's own geometry (ShapeFit::on_geometry: the eyes' domes, the nose's

@@ -47,11 +47,11 @@ TEST(FitTrust, OutsideTheSpanIsRefusedEvenWhenTheSurfaceFits) {
   EXPECT_EQ(d[0].text(), "the face lies outside the shape model's span (shape 2.10 sd rms > 1.70)");
 
   f = good_fit();
-  f.modes_at_limit = 4;
+  f.modes_at_limit = 6;
   d = assess_fit(f);
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].kind, DoubtKind::kModesAtLimit);
-  EXPECT_EQ(d[0].text(), "the face lies outside the shape model's span (4 shape modes at their limit > 3)");
+  EXPECT_EQ(d[0].text(), "the face lies outside the shape model's span (6 shape modes at their limit > 5)");
 }
 
 TEST(FitTrust, DoubtsComeInTheDocumentedOrder) {
