@@ -224,7 +224,8 @@ void FramePyramid::build_levels() noexcept {
   for (int l = 0; l < kPyramidLevels; ++l) compute_maps(l);
 }
 
-int FramePyramid::drop_points_below(float y_max_cam) noexcept {
+template <typename Drop>
+int FramePyramid::drop_points_where(Drop drop) noexcept {
   valid_points_ = 0;
   for (int l = 0; l < kPyramidLevels; ++l) {
     PointNormalMap& m = maps_[static_cast<std::size_t>(l)];
@@ -232,7 +233,7 @@ int FramePyramid::drop_points_below(float y_max_cam) noexcept {
     for (int v = b.v0; v <= b.v1; ++v) {
       for (int u = b.u0; u <= b.u1; ++u) {
         const std::size_t i = m.index(u, v);
-        if (is_valid(m.vertices[i]) && m.vertices[i].y() > y_max_cam) {
+        if (is_valid(m.vertices[i]) && drop(l, u, v, m.vertices[i])) {
           m.vertices[i] = invalid_vec3f();
           m.normals[i] = invalid_vec3f();
         }
@@ -243,26 +244,17 @@ int FramePyramid::drop_points_below(float y_max_cam) noexcept {
   return valid_points_;
 }
 
+int FramePyramid::drop_points_below(float y_max_cam) noexcept {
+  return drop_points_where([y_max_cam](int, int, int, const Vec3f& p) { return p.y() > y_max_cam; });
+}
+
 int FramePyramid::drop_points_masked(std::span<const std::uint8_t> mask, std::uint8_t value) noexcept {
   FM_ASSERT(mask.size() == depth_.size(), "mask size does not match the intrinsics");
   const int w0 = intr_[0].width;
-  valid_points_ = 0;
-  for (int l = 0; l < kPyramidLevels; ++l) {
-    PointNormalMap& m = maps_[static_cast<std::size_t>(l)];
-    const PixelBox& b = box_[static_cast<std::size_t>(l)];
-    const int s = 1 << l, half = s / 2;
-    for (int v = b.v0; v <= b.v1; ++v) {
-      for (int u = b.u0; u <= b.u1; ++u) {
-        const std::size_t i = m.index(u, v);
-        if (is_valid(m.vertices[i]) && mask[at(u * s + half, v * s + half, w0)] == value) {
-          m.vertices[i] = invalid_vec3f();
-          m.normals[i] = invalid_vec3f();
-        }
-        if (l == 0 && is_valid(m.normals[i])) ++valid_points_;
-      }
-    }
-  }
-  return valid_points_;
+  return drop_points_where([&](int l, int u, int v, const Vec3f&) {
+    const int s = 1 << l, half = s / 2;  // the level-0 pixel at a coarser pixel's centre
+    return mask[at(u * s + half, v * s + half, w0)] == value;
+  });
 }
 
 void FramePyramid::bilateral() noexcept {

@@ -107,6 +107,11 @@ class FramePyramid {
   void bilateral() noexcept;
   void downsample(int level) noexcept;
   void compute_maps(int level) noexcept;
+  // drop_points_below / drop_points_masked: invalidates the map points (all levels, inside each
+  // level's box) for which drop(level, u, v, vertex) holds; recounts the level-0 points with a
+  // normal. Defined in preprocess.cpp (only instantiated there).
+  template <typename Drop>
+  int drop_points_where(Drop drop) noexcept;
 
   PreprocessParams p_;
   std::array<LevelIntrinsics, kPyramidLevels> intr_;
