@@ -177,7 +177,7 @@ Result<PoseRun> run_pose_recording(const std::filesystem::path& dir, const pose:
       ++label_frames;
       const std::span<const std::uint8_t> mask = tracker.mask();
       for (std::size_t i = 0; i < mask.size(); ++i) {
-        if (mask[i] == 2) continue;  // the scalp's strip: fused by design, neither face nor an error
+        if (mask[i] == pose::FaceSegmenter::kMaskScalp) continue;  // the scalp's strip: fused by design, neither face nor an error
         const bool truth_fn = img->pixels[i] == 1 || img->pixels[i] == 2;  // kFace | kNeck
         const bool m = mask[i] != 0;
         tp += m && truth_fn;

@@ -222,7 +222,7 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
       if (holes) inner_[k] = candidate ? 1 : 0;
       const float front = zband_[k] == kEyeBand ? p_.eye_band_front_m : p_.band_front_m;
       const float back = zband_[k] == kNeckBand ? p_.neck_band_back_m : p_.band_back_m;
-      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - front && d <= zm + back ? (zband_[k] == kScalpBand ? 2 : 1) : 0;
+      mask_[k] = in_model && d > 0.0f && zm > 0.0f && d >= zm - front && d <= zm + back ? (zband_[k] == kScalpBand ? kMaskScalp : kMaskFace) : 0;
     }
   }
   // A candidate dropout is kept iff the kept pixels enclose it (their closing by
@@ -237,7 +237,7 @@ SegmentResult FaceSegmenter::segment(std::span<const float> depth_m, const Pose&
   for (int v = work.v0; v <= work.v1; ++v) {
     for (int u = work.u0; u <= work.u1; ++u) {
       const std::size_t k = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
-      if (holes && inner_[k] != 0 && closed_[k] != 0) mask_[k] = 1;
+      if (holes && inner_[k] != 0 && closed_[k] != 0) mask_[k] = kMaskFace;
       if (mask_[k] == 0) continue;
       ++out.pixels;
       kept.u0 = std::min(kept.u0, u);

@@ -99,8 +99,9 @@ class FaceSegmenter {
   // Empties the mask (a frame without a pose).
   void clear() noexcept;
 
-  // Per pixel: 0 outside, 1 the face and neck, 2 the scalp's strip (FaceRegion::kScalp: fused,
+  // mask()'s values: 0 outside; the face and neck; the scalp's strip (FaceRegion::kScalp: fused,
   // not tracked).
+  static constexpr std::uint8_t kMaskFace = 1, kMaskScalp = 2;
   std::span<const std::uint8_t> mask() const noexcept { return mask_; }
   // The densified model depth (metres, 0 = outside the model), for diagnostics.
   std::span<const float> model_depth() const noexcept { return zbuf_; }

@@ -65,9 +65,9 @@ GuidedFrame process_guided(recon::Reconstructor& rec, HeadTracker& tracker, std:
   if (out.track.segmented && out.track.segment.pixels > 0) {
     (void)frame.keep_mask(tracker.mask());
     frame.build_levels();
-    // The scalp's strip (mask value 2: FaceRegion::kScalp) is fused, not tracked: hair moves
-    // and the sensor sees it poorly, but the measurements' disks reach it on large heads.
-    (void)frame.drop_points_masked(tracker.mask(), 2);
+    // The scalp's strip (FaceRegion::kScalp) is fused, not tracked: hair moves and the sensor
+    // sees it poorly, but the measurements' disks reach it on large heads.
+    (void)frame.drop_points_masked(tracker.mask(), FaceSegmenter::kMaskScalp);
   }
   recon::HeadGuide guide;
   const bool measured = out.track.filtered.accepted;

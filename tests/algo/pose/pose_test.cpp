@@ -381,7 +381,7 @@ TEST(FaceSegmenter, SegmentsFaceAndNeckInARoomWhileTheHeadTurns) {
     const std::span<const sim::PixelLabel> labels = renderer.labels();
     for (std::size_t i = 0; i < labels.size(); ++i) {
       const bool truth = labels[i] == sim::PixelLabel::kFace || labels[i] == sim::PixelLabel::kNeck;
-      if (tracker.mask()[i] == 2) {  // the scalp's strip (fused, not tracked): not face + neck by design
+      if (tracker.mask()[i] == FaceSegmenter::kMaskScalp) {  // the scalp's strip (fused, not tracked): not face + neck by design
         ++strip;
         strip_on_head += truth || labels[i] == sim::PixelLabel::kHair;
         continue;
