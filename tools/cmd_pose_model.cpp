@@ -127,18 +127,17 @@ int run_pose_model(const PoseModelOptions& o) {
   const std::size_t n = cells.size(), n_all = m.points.size();
   const int k_max = std::min({o.modes, o.count - 1, pose::kMaxShapeModes});
   if (k_max > 0) {
-    Eigen::MatrixXd X(3 * n, o.count);
-    std::size_t row = 0;
-    for (const auto& [key, dv] : cells) {
-      for (int h = 0; h < o.count; ++h) X.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
-      ++row;
-    }
-    Eigen::MatrixXd S(3 * scalp_cells.size(), o.count);
-    row = 0;
-    for (const auto& [key, dv] : scalp_cells) {
-      for (int h = 0; h < o.count; ++h) S.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
-      ++row;
-    }
+    // Each head's deviation from the mean at the cells' vertices, 3 rows per cell.
+    const auto deviations = [&](const auto& kept) {
+      Eigen::MatrixXd D(3 * kept.size(), o.count);
+      std::size_t row = 0;
+      for (const auto& [key, dv] : kept) {
+        for (int h = 0; h < o.count; ++h) D.block<3, 1>(static_cast<Eigen::Index>(3 * row), h) = heads[static_cast<std::size_t>(h)][dv.second] - mean.vertices[dv.second];
+        ++row;
+      }
+      return D;
+    };
+    const Eigen::MatrixXd X = deviations(cells), S = deviations(scalp_cells);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(X.transpose() * X);
     m.num_modes = k_max;
     for (int k = 0; k < k_max; ++k) {
